@@ -1,0 +1,65 @@
+"""tactile_preprocessor: /tactile/contacts -> /tactile/signal (every sample) and
+/tactile/touch_state (each change). Thin adapter around core.tactile.TouchPerception."""
+
+from __future__ import annotations
+
+import sys
+
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
+from affordance_ros.core.tactile import TactileConfig, TactileInputError, TouchPerception
+from affordance_ros.nodes.common import declare_config, run_node, sec_to_stamp, stamp_to_sec, stream_qos
+
+
+class TactilePreprocessor(Node):
+    def __init__(self):
+        super().__init__("tactile_preprocessor")
+        config = declare_config(self, TactileConfig)
+        depth = self.declare_parameter("qos_depth", 100).value
+        self.perception = TouchPerception(config)
+        self.rejected = 0
+        self.signal_pub = self.create_publisher(TouchSignal, "/tactile/signal", stream_qos(depth))
+        self.state_pub = self.create_publisher(TouchState, "/tactile/touch_state", stream_qos(depth))
+        self.create_subscription(TactileContacts, "/tactile/contacts", self.on_contacts,
+                                 stream_qos(depth))
+        self.create_service(Trigger, "~/reset", self.on_reset)
+        self.get_logger().info(
+            f"touch perception: N={config.window_size} sigma={config.sigma} "
+            f"threshold={config.threshold} onf_duration={config.onf_duration}s")
+
+    def on_contacts(self, msg: TactileContacts) -> None:
+        try:
+            sample = self.perception.process(stamp_to_sec(msg.header.stamp), msg.contact,
+                                             msg.force, msg.zone_names)
+        except TactileInputError as exc:
+            self.rejected += 1
+            self.get_logger().error(f"rejected /tactile/contacts sample #{self.rejected}: {exc}")
+            return
+        out = TouchSignal(header=msg.header, raw=sample.raw, convolved=sample.convolved,
+                          binary=sample.binary, touch_state=int(sample.touch_state),
+                          segment_duration=sample.segment_duration,
+                          palm_contact=sample.palm_contact)
+        self.signal_pub.publish(out)
+        for tr in sample.transitions:
+            state = TouchState(state=int(tr.state), previous_state=int(tr.previous_state),
+                               segment_start=sec_to_stamp(tr.segment_start))
+            state.header.stamp = sec_to_stamp(tr.decided_at)
+            state.header.frame_id = msg.header.frame_id
+            self.state_pub.publish(state)
+            self.get_logger().debug(f"touch state {tr.previous_state.name} -> {tr.state.name}")
+
+    def on_reset(self, request, response):
+        self.perception.reset()
+        response.success = True
+        response.message = "touch perception reset"
+        return response
+
+
+def main(args=None) -> int:
+    return run_node(TactilePreprocessor, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
