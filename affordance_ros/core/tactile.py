@@ -205,7 +205,8 @@ class TouchPerception:
                 bad = np.flatnonzero(~np.isfinite(forces)).tolist()
                 raise TactileInputError(f"non-finite force in zone(s) {bad}")
             if np.any(forces < 0):
-                raise TactileInputError(f"negative force in zone(s) {np.flatnonzero(forces < 0).tolist()}")
+                bad = np.flatnonzero(forces < 0).tolist()
+                raise TactileInputError(f"negative force in zone(s) {bad}")
         palm_index = n - 1
         if zone_names is not None and len(zone_names) > 0:
             if len(zone_names) != n:

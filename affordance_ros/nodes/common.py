@@ -13,7 +13,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 
 def stream_qos(depth: int = 100) -> QoSProfile:
-    """Reliable keep-last QoS for high-rate sensor streams (depth 100 measured lossless at 1 kHz)."""
+    """Reliable keep-last QoS for sensor streams (depth 100 was lossless at 1 kHz here)."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -10,7 +10,13 @@ from std_srvs.srv import Trigger
 
 from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
 from affordance_ros.core.tactile import TactileConfig, TactileInputError, TouchPerception
-from affordance_ros.nodes.common import declare_config, run_node, sec_to_stamp, stamp_to_sec, stream_qos
+from affordance_ros.nodes.common import (
+    declare_config,
+    run_node,
+    sec_to_stamp,
+    stamp_to_sec,
+    stream_qos,
+)
 
 
 class TactilePreprocessor(Node):
@@ -20,8 +26,9 @@ class TactilePreprocessor(Node):
         depth = self.declare_parameter("qos_depth", 100).value
         self.perception = TouchPerception(config)
         self.rejected = 0
-        self.signal_pub = self.create_publisher(TouchSignal, "/tactile/signal", stream_qos(depth))
-        self.state_pub = self.create_publisher(TouchState, "/tactile/touch_state", stream_qos(depth))
+        qos = stream_qos(depth)
+        self.signal_pub = self.create_publisher(TouchSignal, "/tactile/signal", qos)
+        self.state_pub = self.create_publisher(TouchState, "/tactile/touch_state", qos)
         self.create_subscription(TactileContacts, "/tactile/contacts", self.on_contacts,
                                  stream_qos(depth))
         self.create_service(Trigger, "~/reset", self.on_reset)

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The test command: setup (quick when done) -> ruff -> pytest. Extra arguments go to pytest.
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+"$ROOT/scripts/setup.sh"
+source "$ROOT/scripts/env.sh"
+cd "$ROOT"
+echo "== ruff check"
+ruff check .
+echo "== pytest"
+exec python -m pytest "$@"
