@@ -52,9 +52,12 @@ def stream_scenarios(probe: GraphProbe, scenarios: list[ContactScenario],
     from affordance_ros.core.hand_model import TACTILE_ZONES
     from affordance_ros.nodes.common import sec_to_stamp, stamp_to_sec, stream_qos
 
-    pub = probe.node.create_publisher(TactileContacts, "/tactile/contacts", stream_qos())
-    signals = probe.collect(TouchSignal, "/tactile/signal", stream_qos())
-    states = probe.collect(TouchState, "/tactile/touch_state", stream_qos())
+    # Deep queues on our side: under CPU load this Python probe falls behind the node, and a
+    # depth-100 reader then drops samples (measured: ~4% lost at 1 kHz with both cores busy).
+    qos = stream_qos(10000)
+    pub = probe.node.create_publisher(TactileContacts, "/tactile/contacts", qos)
+    signals = probe.collect(TouchSignal, "/tactile/signal", qos)
+    states = probe.collect(TouchState, "/tactile/touch_state", qos)
     # Discovery matching is not symmetric in time: even after both ends report a match, the
     # first samples can be dropped. Prime the loop end to end (contact-free samples until a
     # signal comes back), then reset the node's filter state and start the real stream.
