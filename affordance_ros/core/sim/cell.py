@@ -1,0 +1,649 @@
+"""The simulated cell: Motoman-like arm + 16-DOF hand on a bar, table, range camera (PyBullet).
+
+Stands in for the hardware behind the `sim_bridge` node and runs in-process for batch
+experiments. Each SimCell owns two PyBullet DIRECT clients (the world, and a robot-only
+kinematic copy for IK) and passes physicsClientId on every call, so several cells can live in
+one process. Everything random draws from generators seeded by `seed`: objects from one
+stream, camera noise and IK restarts from their own streams, so rendering or IK calls never
+change which objects get spawned.
+
+Time: `time` = number of physics steps x timestep [s]; it never goes back, also not on
+`reset()` (the bridge publishes it as /clock).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from affordance_ros.core.hand_model import (
+    ARM_JOINT_NAMES,
+    HAND_JOINT_NAMES,
+    OPEN_HAND,
+    PALM_FRAME,
+    TACTILE_ZONES,
+    hand_vector,
+)
+from affordance_ros.core.sim import objects as obj
+from affordance_ros.core.sim.camera import RangeCamera, RangeImage
+from affordance_ros.core.sim.config import SimCellConfig
+from affordance_ros.core.sim.geometry import quaternion_angle, rotation_error
+from affordance_ros.core.sim.trajectory_follower import TrajectoryFollower
+from affordance_ros.core.sim.urdf_gen import cell_urdf, table_urdf
+
+__all__ = ["JointLimit", "JointState", "SimCell", "TactileReading", "TACTILE_ZONES"]
+
+
+@dataclass(frozen=True)
+class JointLimit:
+    lower: float  # [rad]
+    upper: float  # [rad]
+    velocity: float  # [rad/s]
+    effort: float  # [N m]
+
+
+@dataclass
+class JointState:
+    names: tuple[str, ...]
+    positions: np.ndarray  # [rad]
+    velocities: np.ndarray  # [rad/s]
+    efforts: np.ndarray  # [N m] motor torque applied in the last step
+
+
+@dataclass
+class TactileReading:
+    zone_names: tuple[str, ...]  # TACTILE_ZONES
+    contact: np.ndarray  # bool (16,)
+    force: np.ndarray  # float (16,) [N] summed normal force per zone
+
+
+@dataclass
+class _ObjectRecord:
+    shape: str
+    dimensions: tuple[float, ...]
+    mass: float
+
+
+class SimCell:
+    """PyBullet world of the paper's cell. See module docstring for frames and time.
+
+    Args:
+        config: geometry/physics/camera constants (defaults = config/sim_cell.yaml).
+        seed: seeds every random choice (objects, camera noise, IK restarts).
+    """
+
+    def __init__(self, config: SimCellConfig | None = None, seed: int = 0):
+        self.config = config or SimCellConfig()
+        cfg = self.config
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self._ik_rng = np.random.default_rng([self.seed, 2])
+        self._step_count = 0
+        self._follower: TrajectoryFollower | None = None
+        self._objects: dict[int, _ObjectRecord] = {}
+
+        self._tmpdir = tempfile.mkdtemp(prefix="affordance_cell_")
+        cell_path = Path(self._tmpdir) / "cell.urdf"
+        table_path = Path(self._tmpdir) / "table.urdf"
+        cell_path.write_text(cell_urdf(cfg))
+        table_path.write_text(table_urdf(cfg))
+
+        self.client = p.connect(p.DIRECT)
+        self._ik_client = p.connect(p.DIRECT)
+        self._closed = False
+        c = self.client
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.physics.timestep,
+            numSolverIterations=cfg.physics.solver_iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=c,
+        )
+        p.setGravity(0, 0, cfg.physics.gravity, physicsClientId=c)
+        flags = p.URDF_USE_INERTIA_FROM_FILE
+        self.robot = p.loadURDF(str(cell_path), useFixedBase=True, flags=flags,
+                                physicsClientId=c)
+        t = cfg.table
+        self.table = p.loadURDF(
+            str(table_path), [t.near_edge_x + t.depth_x / 2, t.center_y, t.height],
+            useFixedBase=True, physicsClientId=c,
+        )
+        floor_shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[5, 5, 0.05],
+                                             physicsClientId=c)
+        floor_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[5, 5, 0.05],
+                                        rgbaColor=[0.45, 0.45, 0.45, 1], physicsClientId=c)
+        self.floor = p.createMultiBody(0, floor_shape, floor_vis, [0, 0, -0.05],
+                                       physicsClientId=c)
+        p.changeDynamics(self.table, -1, lateralFriction=t.lateral_friction,
+                         restitution=t.restitution, physicsClientId=c)
+        self._ik_robot = p.loadURDF(str(cell_path), useFixedBase=True, flags=flags,
+                                    physicsClientId=self._ik_client)
+
+        self._joint_index: dict[str, int] = {}
+        self._link_index: dict[str, int] = {"base_link": -1}
+        limits: dict[str, JointLimit] = {}
+        self._movable: list[int] = []  # PyBullet DoF order (for IK arrays)
+        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
+            info = p.getJointInfo(self.robot, j, physicsClientId=c)
+            name, link = info[1].decode(), info[12].decode()
+            self._link_index[link] = j
+            if info[2] != p.JOINT_FIXED:
+                self._joint_index[name] = j
+                self._movable.append(j)
+                limits[name] = JointLimit(info[8], info[9], info[11], info[10])
+        self.arm_joint_names: tuple[str, ...] = ARM_JOINT_NAMES
+        self.hand_joint_names: tuple[str, ...] = HAND_JOINT_NAMES
+        self.joint_names: tuple[str, ...] = ARM_JOINT_NAMES + HAND_JOINT_NAMES
+        missing = [n for n in self.joint_names if n not in self._joint_index]
+        if missing:
+            raise RuntimeError(f"URDF lacks joints {missing}")
+        self.joint_limits: dict[str, JointLimit] = {n: limits[n] for n in self.joint_names}
+        self._indices = np.array([self._joint_index[n] for n in self.joint_names])
+        self._zone_links = np.array([self._link_index[z] for z in TACTILE_ZONES])
+        self._zone_of_link = {int(li): k for k, li in enumerate(self._zone_links)}
+        self._palm_link = self._link_index[PALM_FRAME]
+
+        h = cfg.hand
+        hand_links = [self._link_index["palm"], self._link_index["thumb_base_link"]]
+        hand_links += [int(x) for x in self._zone_links]
+        for li in sorted(set(hand_links)):
+            p.changeDynamics(self.robot, li, lateralFriction=h.lateral_friction,
+                             spinningFriction=h.spinning_friction, restitution=h.restitution,
+                             physicsClientId=c)
+
+        self.camera = RangeCamera(cfg.camera, np.random.default_rng([self.seed, 1]))
+        self.reset()
+
+    # ------------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        """Disconnect both PyBullet clients and delete the generated URDFs."""
+        # Once: PyBullet reuses client ids, so a second close (e.g. from __del__) could
+        # otherwise disconnect another cell's client.
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        for cid in (self.client, self._ik_client):
+            if p.isConnected(cid):
+                p.disconnect(cid)
+        shutil.rmtree(self._tmpdir, ignore_errors=True)
+
+    def __enter__(self) -> SimCell:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown
+            pass
+
+    def reset(self) -> None:
+        """Arm to the rest pose, hand open (both teleported and held there), objects removed,
+        trajectory cancelled. Sim time keeps running."""
+        self._follower = None
+        self.remove_objects()
+        self.set_arm_configuration(self.config.arm.rest_pose)
+        self.set_joint_configuration(HAND_JOINT_NAMES, hand_vector(OPEN_HAND))
+
+    # ------------------------------------------------------------------ time
+    @property
+    def timestep(self) -> float:
+        """Physics step [s] (1/240 by default)."""
+        return self.config.physics.timestep
+
+    @property
+    def time(self) -> float:
+        """Sim time [s] = steps taken x timestep."""
+        return self._step_count * self.timestep
+
+    @property
+    def step_count(self) -> int:
+        return self._step_count
+
+    def step(self, n: int = 1) -> None:
+        """Advance `n` physics steps; an active trajectory updates the targets every step."""
+        for _ in range(int(n)):
+            if self._follower is not None:
+                t_next = (self._step_count + 1) * self.timestep
+                q, v = self._follower.sample(t_next)
+                self._apply_targets(self._follower.joint_names, q, v, None, None)
+                if self._follower.done(t_next):
+                    self._follower = None
+            p.stepSimulation(physicsClientId=self.client)
+            self._step_count += 1
+
+    # ------------------------------------------------------------------ joints
+    def validate_joint_command(self, names: Sequence[str], positions: Sequence[float],
+                               velocities: Sequence[float] | None = None,
+                               max_velocities: Sequence[float] | float | None = None
+                               ) -> str | None:
+        """None if the command is valid, else a human-readable reason (unknown or duplicate
+        names, length mismatch, NaN/inf, positions outside the joint limits, negative speeds)."""
+        names = list(names)
+        unknown = [n for n in names if n not in self.joint_limits]
+        if unknown:
+            return f"unknown joint name(s): {unknown}"
+        if len(set(names)) != len(names):
+            return "duplicate joint names"
+        try:
+            pos = np.asarray(positions, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            return "positions are not numbers"
+        if pos.size != len(names):
+            return f"{len(names)} joint names but {pos.size} positions"
+        if not np.all(np.isfinite(pos)):
+            bad = [n for n, v in zip(names, pos) if not math.isfinite(v)]
+            return f"non-finite position for {bad}"
+        for n, v in zip(names, pos):
+            lim = self.joint_limits[n]
+            if not lim.lower - 1e-6 <= v <= lim.upper + 1e-6:
+                return f"{n} = {v:.4f} rad outside [{lim.lower:.4f}, {lim.upper:.4f}]"
+        for label, arr in (("velocities", velocities), ("max_velocities", max_velocities)):
+            if arr is None:
+                continue
+            a = np.broadcast_to(np.asarray(arr, dtype=float), (len(names),)) \
+                if np.ndim(arr) == 0 else np.asarray(arr, dtype=float).reshape(-1)
+            if a.size != len(names):
+                return f"{len(names)} joint names but {a.size} {label}"
+            if not np.all(np.isfinite(a)):
+                return f"non-finite {label}"
+            if label == "max_velocities" and np.any(a <= 0):
+                return "max_velocities must be > 0"
+        return None
+
+    def set_joint_targets(self, names: Sequence[str], positions: Sequence[float],
+                          velocities: Sequence[float] | None = None,
+                          max_velocities: Sequence[float] | float | None = None,
+                          forces: Sequence[float] | float | None = None) -> None:
+        """POSITION_CONTROL targets [rad] (+ feed-forward velocities [rad/s]) that persist
+        until replaced. `max_velocities` [rad/s] caps the tracking speed per joint (default:
+        URDF limit for arm joints, `hand.max_velocity` = omega for hand joints); `forces`
+        [N m] caps the motor torque (default: URDF effort). Raises ValueError if invalid.
+        Cancels nothing: an active trajectory keeps overwriting its own joints."""
+        err = self.validate_joint_command(names, positions, velocities, max_velocities)
+        if err:
+            raise ValueError(err)
+        self._apply_targets(list(names), positions, velocities, max_velocities, forces)
+
+    def set_hand_targets(self, positions: Sequence[float] | Mapping[str, float],
+                         max_velocities: Sequence[float] | float | None = None,
+                         forces: Sequence[float] | float | None = None) -> None:
+        """16 hand targets in HAND_JOINT_NAMES order (the /hand_controller/commands array), or
+        a name -> position dict (missing joints keep 0 = open)."""
+        if isinstance(positions, Mapping):
+            unknown = set(positions) - set(HAND_JOINT_NAMES)
+            if unknown:
+                raise ValueError(f"unknown hand joint(s): {sorted(unknown)}")
+            positions = hand_vector(positions)
+        if len(positions) != len(HAND_JOINT_NAMES):
+            raise ValueError(f"expected {len(HAND_JOINT_NAMES)} hand targets, "
+                             f"got {len(positions)}")
+        self.set_joint_targets(HAND_JOINT_NAMES, positions, None, max_velocities, forces)
+
+    def _apply_targets(self, names, positions, velocities, max_velocities, forces) -> None:
+        n = len(names)
+        pos = np.asarray(positions, float).reshape(-1)
+        vel = np.zeros(n) if velocities is None else np.asarray(velocities, float).reshape(-1)
+        maxv = None if max_velocities is None else np.broadcast_to(
+            np.asarray(max_velocities, float), (n,))
+        frc = None if forces is None else np.broadcast_to(np.asarray(forces, float), (n,))
+        arm, hand = self.config.arm, self.config.hand
+        for k, name in enumerate(names):
+            lim = self.joint_limits[name]
+            is_hand = not name.startswith("arm_")
+            if maxv is not None:
+                mv = float(maxv[k])
+            else:
+                mv = hand.max_velocity if is_hand else lim.velocity
+            p.setJointMotorControl2(
+                self.robot, self._joint_index[name], p.POSITION_CONTROL,
+                targetPosition=float(pos[k]), targetVelocity=float(vel[k]),
+                force=float(frc[k]) if frc is not None else lim.effort,
+                positionGain=hand.position_gain if is_hand else arm.position_gain,
+                velocityGain=hand.velocity_gain if is_hand else arm.velocity_gain,
+                maxVelocity=mv, physicsClientId=self.client,
+            )
+
+    def follow_trajectory(self, joint_names: Sequence[str], points: Sequence,
+                          start_time: float | None = None) -> TrajectoryFollower:
+        """Track a joint trajectory (see TrajectoryFollower) from `start_time` (default: now),
+        updating POSITION_CONTROL targets every step. Replaces any active trajectory.
+        Raises ValueError on malformed input or positions outside the limits."""
+        names = [str(n) for n in joint_names]
+        unknown = [n for n in names if n not in self.joint_limits]
+        if unknown:
+            raise ValueError(f"unknown joint names: {unknown}")
+        idx = [self.joint_names.index(n) for n in names]
+        state = self.joint_state()
+        follower = TrajectoryFollower(
+            names, points, self.time if start_time is None else start_time,
+            state.positions[idx], state.velocities[idx],
+            limits={n: (lim.lower, lim.upper) for n, lim in self.joint_limits.items()},
+        )
+        self._follower = follower
+        return follower
+
+    def cancel_trajectory(self) -> None:
+        """Stop following; the joints hold the last commanded targets."""
+        self._follower = None
+
+    @property
+    def trajectory_active(self) -> bool:
+        return self._follower is not None
+
+    def joint_state(self) -> JointState:
+        """Positions [rad], velocities [rad/s], applied motor torques [N m] (arm then hand)."""
+        states = p.getJointStates(self.robot, self._indices.tolist(), physicsClientId=self.client)
+        return JointState(
+            self.joint_names,
+            np.array([s[0] for s in states]),
+            np.array([s[1] for s in states]),
+            np.array([s[3] for s in states]),
+        )
+
+    def set_joint_configuration(self, names: Sequence[str], positions: Sequence[float]) -> None:
+        """Teleport joints (zero velocity) and hold them there (resets only: teleporting
+        into contact causes penetration)."""
+        err = self.validate_joint_command(names, positions)
+        if err:
+            raise ValueError(err)
+        for name, q in zip(names, positions):
+            j = self._joint_index[name]
+            p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=self.client)
+            p.resetJointState(self._ik_robot, j, float(q), 0.0, physicsClientId=self._ik_client)
+        self._apply_targets(list(names), positions, None, None, None)
+
+    def set_arm_configuration(self, q: Sequence[float]) -> None:
+        """Teleport the 7 arm joints to `q` [rad] and hold them."""
+        self.set_joint_configuration(ARM_JOINT_NAMES, q)
+
+    # ------------------------------------------------------------------ kinematics
+    def link_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World pose of a URDF link frame: (position [m], quaternion xyzw)."""
+        if name not in self._link_index:
+            raise ValueError(f"unknown link {name!r}")
+        li = self._link_index[name]
+        if li < 0:
+            pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        else:
+            s = p.getLinkState(self.robot, li, computeForwardKinematics=1,
+                               physicsClientId=self.client)
+            pos, orn = s[4], s[5]
+        return np.array(pos), np.array(orn)
+
+    def palm_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of `palm_center` (+z out of the palm, +x towards the fingertips)."""
+        return self.link_pose(PALM_FRAME)
+
+    def hand_velocity(self) -> np.ndarray:
+        """Linear velocity [m/s] of palm_center in the world frame."""
+        s = p.getLinkState(self.robot, self._palm_link, computeLinkVelocity=1,
+                           computeForwardKinematics=1, physicsClientId=self.client)
+        return np.array(s[6])
+
+    def forward_kinematics(self, q: Sequence[float],
+                           link: str = PALM_FRAME) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of `link` for arm configuration `q`, computed on the kinematic copy (the
+        simulated robot is not touched)."""
+        ik = self._ik_client
+        for j, qj in zip(self._indices[:7], q):
+            p.resetJointState(self._ik_robot, int(j), float(qj), physicsClientId=ik)
+        s = p.getLinkState(self._ik_robot, self._link_index[link], computeForwardKinematics=1,
+                           physicsClientId=ik)
+        return np.array(s[4]), np.array(s[5])
+
+    def _ik_arrays(self):
+        if not hasattr(self, "_ik_cache"):
+            lims = dict(zip(self._indices.tolist(),
+                            (self.joint_limits[n] for n in self.joint_names)))
+            lower = [lims[j].lower for j in self._movable]
+            upper = [lims[j].upper for j in self._movable]
+            rest_full = dict(zip(self._indices[:7].tolist(), self.config.arm.rest_pose))
+            dof_pos = {j: k for k, j in enumerate(self._movable)}
+            self._ik_cache = dict(
+                lower=lower, upper=upper, ranges=[u - lo for lo, u in zip(lower, upper)],
+                rest=[rest_full.get(j, 0.0) for j in self._movable],
+                arm_dofs=[dof_pos[int(j)] for j in self._indices[:7]],
+                arm_lo=np.array([lims[int(j)].lower for j in self._indices[:7]]),
+                arm_hi=np.array([lims[int(j)].upper for j in self._indices[:7]]),
+            )
+        return self._ik_cache
+
+    def _ik_errors(self, q, tp, to):
+        pos, orn = self.forward_kinematics(q)
+        perr = tp - pos
+        oerr = np.zeros(3) if to is None else rotation_error(to, orn)
+        return pos, orn, perr, oerr
+
+    def _dls_refine(self, q, tp, to, iters: int, ptol: float, otol: float) -> np.ndarray:
+        """Damped least squares on PyBullet's Jacobian with clamped limits and a null-space
+        pull to the rest pose (PyBullet's own IK ignores limits or stops millimetres short)."""
+        a = self._ik_arrays()
+        dofs = a["arm_dofs"]
+        rest = np.asarray(self.config.arm.rest_pose)
+        zeros = [0.0] * len(self._movable)
+        full = [0.0] * len(self._movable)
+        w_rot = 0.3  # [m/rad] weight of orientation vs position error
+        for _ in range(iters):
+            _, _, perr, oerr = self._ik_errors(q, tp, to)
+            if np.linalg.norm(perr) < ptol and np.linalg.norm(oerr) < otol:
+                break
+            for k, d in enumerate(dofs):
+                full[d] = float(q[k])
+            jl, ja = p.calculateJacobian(self._ik_robot, self._palm_link, [0, 0, 0], full,
+                                         zeros, zeros, physicsClientId=self._ik_client)
+            jac = np.asarray(jl)[:, dofs]
+            err = perr
+            if to is not None:
+                jac = np.vstack([jac, w_rot * np.asarray(ja)[:, dofs]])
+                err = np.concatenate([perr, w_rot * oerr])
+            # Joints pinned at a limit and pushed outwards leave the active set.
+            free = ~(((q <= a["arm_lo"] + 1e-6) & (jac.T @ err < 0))
+                     | ((q >= a["arm_hi"] - 1e-6) & (jac.T @ err > 0)))
+            jf = jac[:, free]
+            lam2 = 1e-4 + 0.05 * float(err @ err)
+            dq = np.zeros(7)
+            inv = np.linalg.solve(jf @ jf.T + lam2 * np.eye(jf.shape[0]), np.eye(jf.shape[0]))
+            dq[free] = jf.T @ (inv @ err)
+            null = np.eye(int(free.sum())) - jf.T @ inv @ jf
+            dq[free] += 0.05 * (null @ (rest - q)[free])
+            step = np.linalg.norm(dq)
+            if step > 0.3:
+                dq *= 0.3 / step
+            q = np.clip(q + dq, a["arm_lo"], a["arm_hi"])
+        return q
+
+    def inverse_kinematics(self, target_position: Sequence[float],
+                           target_orientation: Sequence[float] | None = None,
+                           seed_configuration: Sequence[float] | None = None,
+                           restarts: int = 6, position_tolerance: float = 1e-3,
+                           orientation_tolerance: float = 0.01) -> np.ndarray:
+        """7 arm angles [rad] placing palm_center at `target_position` [m] (and, if given,
+        `target_orientation` xyzw), within the joint limits.
+
+        PyBullet's null-space IK (limits, pull to the rest pose) first; if that misses the
+        tolerances [m, rad], damped-least-squares refinement, restarted from the rest pose
+        and from random poses. Returns the best solution found; check it with
+        `forward_kinematics` (or `ik_error`) where reaching matters (unreachable targets)."""
+        tp = np.asarray(target_position, float).reshape(3)
+        to = None if target_orientation is None else np.asarray(target_orientation, float)
+        a = self._ik_arrays()
+        seeds = [np.asarray(seed_configuration, float) if seed_configuration is not None
+                 else self.joint_state().positions[:7], np.asarray(self.config.arm.rest_pose)]
+        best, best_cost = None, math.inf
+        kwargs = dict(lowerLimits=a["lower"], upperLimits=a["upper"], jointRanges=a["ranges"],
+                      restPoses=a["rest"], maxNumIterations=50, residualThreshold=1e-5,
+                      physicsClientId=self._ik_client)
+        for attempt in range(2 + restarts):
+            q = seeds[attempt] if attempt < 2 else self._ik_rng.uniform(a["arm_lo"] * 0.8,
+                                                                        a["arm_hi"] * 0.8)
+            q = np.clip(q, a["arm_lo"], a["arm_hi"])
+            self.forward_kinematics(q)
+            args = (self._ik_robot, self._palm_link, tp.tolist())
+            if to is not None:
+                args += (to.tolist(),)
+            sol = p.calculateInverseKinematics(*args, **kwargs)
+            q = np.clip(np.array([sol[k] for k in a["arm_dofs"]]), a["arm_lo"], a["arm_hi"])
+            q = self._dls_refine(q, tp, to, 60, position_tolerance, orientation_tolerance)
+            _, _, perr, oerr = self._ik_errors(q, tp, to)
+            pe, oe = float(np.linalg.norm(perr)), float(np.linalg.norm(oerr))
+            cost = pe + 0.3 * oe
+            if cost < best_cost:
+                best, best_cost = q, cost
+            if pe < position_tolerance and oe < orientation_tolerance:
+                break
+        return best
+
+    def ik_error(self, q: Sequence[float], target_position: Sequence[float],
+                 target_orientation: Sequence[float] | None = None) -> tuple[float, float]:
+        """(position error [m], orientation error [rad]) of palm_center for arm pose q."""
+        pos, orn = self.forward_kinematics(q)
+        pe = float(np.linalg.norm(np.asarray(target_position, float) - pos))
+        oe = 0.0 if target_orientation is None else quaternion_angle(orn, target_orientation)
+        return pe, oe
+
+    # ------------------------------------------------------------------ sensing
+    def tactile(self) -> TactileReading:
+        """16 tactile zones from the last step's contact points: contact = some point with
+        normal force > tactile.min_normal_force; force = summed normal force [N]. Objects
+        always count; table/floor too when tactile.include_environment (a real skin feels the
+        table)."""
+        force = np.zeros(len(TACTILE_ZONES))
+        contact = np.zeros(len(TACTILE_ZONES), dtype=bool)
+        env_ok = self.config.tactile.include_environment
+        fmin = self.config.tactile.min_normal_force
+        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            k = self._zone_of_link.get(cp[3])
+            if k is None or cp[2] == self.robot:
+                continue
+            if not env_ok and cp[2] not in self._objects:
+                continue
+            force[k] += cp[9]
+            if cp[9] > fmin:
+                contact[k] = True
+        return TactileReading(TACTILE_ZONES, contact, force)
+
+    def render_camera(self, noise: bool = True) -> RangeImage:
+        """Render the range camera from its mount (~12.5 ms); stamp = sim time."""
+        return self.camera.render(self.client, stamp=self.time, noise=noise)
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Optical frame pose in the world (position, quaternion xyzw)."""
+        return self.camera.default_pose()
+
+    # ------------------------------------------------------------------ objects
+    def spawn_object(self, shape: str | None = None, dimensions: Sequence[float] | None = None,
+                     position: Sequence[float] | None = None,
+                     orientation: Sequence[float] | None = None,
+                     mass: float | None = None) -> int:
+        """Add an object; returns its PyBullet body id.
+
+        shape: "box" | "cylinder" | "sphere" (None: random, weighted like the paper's
+        2000/400/400). dimensions [m]: box (x, y, z), cylinder (diameter, height), sphere
+        (diameter,); None: each uniform in [size_min, size_max] (8-40 cm). position: None =
+        object spot, (x, y) = rest on the table there, (x, y, z) = centre exactly there.
+        orientation xyzw: None = random yaw (cylinders lie down with p = 0.5). mass [kg]:
+        None = density x volume clipped to [mass_min, mass_max]."""
+        cfg = self.config.objects
+        shape = obj.sample_shape(self.rng, cfg) if shape is None else shape
+        if shape not in obj.SHAPES:
+            raise ValueError(f"unknown shape {shape!r}; expected one of {obj.SHAPES}")
+        dims = obj.check_shape_dimensions(
+            shape, obj.sample_dimensions(self.rng, shape, cfg) if dimensions is None
+            else dimensions)
+        orn = (obj.sample_orientation(self.rng, shape, cfg) if orientation is None
+               else np.asarray(orientation, float) / np.linalg.norm(orientation))
+        m = obj.default_mass(shape, dims, cfg) if mass is None else float(mass)
+        if not (math.isfinite(m) and m > 0):
+            raise ValueError(f"mass must be > 0, got {mass}")
+        if position is None:
+            position = self.config.object_spot
+        pos = [float(v) for v in position]
+        if len(pos) == 2:
+            z = self.config.table.height + obj.half_height(shape, dims, orn) + cfg.drop_clearance
+            pos = [pos[0], pos[1], z]
+        elif len(pos) != 3:
+            raise ValueError("position must be (x, y) or (x, y, z)")
+        c = self.client
+        if shape == "box":
+            half = [d / 2 for d in dims]
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half,
+                                      rgbaColor=obj._COLORS[shape], physicsClientId=c)
+        elif shape == "cylinder":
+            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=dims[0] / 2, height=dims[1],
+                                         physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=dims[0] / 2, length=dims[1],
+                                      rgbaColor=obj._COLORS[shape], physicsClientId=c)
+        else:
+            col = p.createCollisionShape(p.GEOM_SPHERE, radius=dims[0] / 2, physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_SPHERE, radius=dims[0] / 2,
+                                      rgbaColor=obj._COLORS[shape], physicsClientId=c)
+        body = p.createMultiBody(m, col, vis, pos, list(orn), physicsClientId=c)
+        p.changeDynamics(body, -1, lateralFriction=cfg.lateral_friction,
+                         rollingFriction=cfg.rolling_friction,
+                         spinningFriction=cfg.spinning_friction,
+                         restitution=cfg.restitution, physicsClientId=c)
+        self._objects[body] = _ObjectRecord(shape, dims, m)
+        return body
+
+    def spawn_random_object(self, rng: np.random.Generator | None = None) -> int:
+        """Random shape, size and orientation at the object spot, drawn from `rng`
+        (default: the cell's seeded generator)."""
+        r = self.rng if rng is None else rng
+        cfg = self.config.objects
+        shape = obj.sample_shape(r, cfg)
+        return self.spawn_object(shape, obj.sample_dimensions(r, shape, cfg),
+                                 orientation=obj.sample_orientation(r, shape, cfg))
+
+    def remove_objects(self) -> None:
+        """Delete every spawned object."""
+        for body in list(self._objects):
+            p.removeBody(body, physicsClientId=self.client)
+        self._objects.clear()
+
+    @property
+    def object_ids(self) -> tuple[int, ...]:
+        return tuple(self._objects)
+
+    def object_ground_truth(self) -> list[obj.ObjectState]:
+        """State of every object. status: in_hand (>= 2 tactile zones touch it and the table
+        does not), fallen (centre below the table top or outside the table footprint),
+        moving (speed above objects.moving_speed / moving_angular_speed), else on_table."""
+        t, cfg = self.config.table, self.config.objects
+        out = []
+        for body, rec in self._objects.items():
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            lin, ang = p.getBaseVelocity(body, physicsClientId=self.client)
+            zones, on_table = set(), False
+            for cp in p.getContactPoints(bodyA=body, physicsClientId=self.client):
+                if cp[9] <= 0:
+                    continue
+                if cp[2] == self.robot and cp[4] in self._zone_of_link:
+                    zones.add(self._zone_of_link[cp[4]])
+                elif cp[2] == self.table:
+                    on_table = True
+            pos, lin, ang = np.array(pos), np.array(lin), np.array(ang)
+            off_table = not (t.near_edge_x <= pos[0] <= t.near_edge_x + t.depth_x
+                             and abs(pos[1] - t.center_y) <= t.width_y / 2)
+            if len(zones) >= 2 and not on_table:
+                status = "in_hand"
+            elif pos[2] < t.height or off_table:
+                status = "fallen"
+            elif (np.linalg.norm(lin) > cfg.moving_speed
+                  or np.linalg.norm(ang) > cfg.moving_angular_speed):
+                status = "moving"
+            else:
+                status = "on_table"
+            out.append(obj.ObjectState(
+                body, rec.shape, rec.dimensions, rec.mass, pos, np.array(orn), lin, ang, status,
+                tuple(TACTILE_ZONES[k] for k in sorted(zones)), on_table))
+        return out

@@ -1,0 +1,249 @@
+"""Tunable constants of the simulated cell (geometry, physics, camera, objects).
+
+`SimCellConfig()` holds the defaults; `config/sim_cell.yaml` repeats them (a test keeps the two
+equal). Units: metres, kilograms, seconds, radians unless a name says otherwise (`_deg`).
+World frame: origin on the floor at the foot of the robot's vertical bar, +x towards the table
+(the robot faces +x), +z up.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    timestep: float = 1.0 / 240.0  # [s]
+    solver_iterations: int = 50
+    gravity: float = -9.81  # [m/s^2] along world z
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """100 x 70 cm table; 70 cm deep along x, 100 cm wide along y (paper Sec. III)."""
+
+    near_edge_x: float = 0.40  # [m] 40 cm in front of the robot base
+    depth_x: float = 0.70  # [m] extent along x
+    width_y: float = 1.00  # [m] extent along y
+    center_y: float = 0.0  # [m]
+    height: float = 0.75  # [m] height of the top surface above the floor
+    thickness: float = 0.04  # [m] table-top slab, on four 5 cm square legs
+    lateral_friction: float = 0.5  # Bullet multiplies pair frictions: 0.5 x 0.9 (object)
+    restitution: float = 0.0
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Motoman SIA10-like 7-DOF arm standing upright on a vertical bar (all joints 0 = arm
+    straight up). Shoulder (L axis) height = bar_height + shoulder_offset."""
+
+    bar_height: float = 1.10  # [m] top of the bar = S axis origin
+    bar_radius: float = 0.08
+    bar_mass: float = 30.0
+    shoulder_offset: float = 0.15  # [m] S -> L axis (link 1 length)
+    # Segment lengths along the arm axis [m]: L->E, E->U, U->R, R->B, B->T, T->flange.
+    # Shoulder->wrist 0.90 + wrist->flange 0.10 + hand 0.23 = 1.23 m reach (paper's arm).
+    link_lengths: tuple[float, ...] = (0.20, 0.25, 0.20, 0.25, 0.08, 0.02)
+    link_radii: tuple[float, ...] = (0.075, 0.065, 0.06, 0.055, 0.05, 0.045, 0.04)
+    link_masses: tuple[float, ...] = (6.0, 4.0, 4.0, 3.0, 3.0, 1.5, 0.5)
+    # Comfortable rest pose (rad): hand above the table's near edge, palm down, out of the
+    # camera's view of the object spot. Also the IK null-space target.
+    rest_pose: tuple[float, ...] = (-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)
+    position_gain: float = 0.3  # PyBullet POSITION_CONTROL Kp (per-step error fraction)
+    velocity_gain: float = 1.0
+    joint_damping: float = 0.5  # [N m s/rad]
+
+
+@dataclass(frozen=True)
+class HandConfig:
+    """Gifu-hand-like 16-DOF hand, 23 cm from the wrist to the middle fingertip."""
+
+    palm_length: float = 0.10  # [m] wrist -> finger bases (palm z)
+    palm_width: float = 0.088  # [m] across the palm (palm y)
+    palm_thickness: float = 0.03  # [m] palm x; inner surface at +thickness/2
+    palm_mass: float = 0.5
+    # Proximal, middle, distal link lengths [m] per finger (index, middle, ring, little).
+    finger_lengths: tuple[tuple[float, ...], ...] = (
+        (0.045, 0.040, 0.035),
+        (0.050, 0.045, 0.035),
+        (0.045, 0.040, 0.035),
+        (0.040, 0.035, 0.030),
+    )
+    finger_width: float = 0.018
+    finger_thickness: float = 0.016
+    thumb_lengths: tuple[float, ...] = (0.02, 0.045, 0.035, 0.030)  # base, proximal, mid, distal
+    thumb_tilt: float = 0.35  # [rad] open thumb points this much from +y towards the fingers
+    finger_link_mass: float = 0.04  # [kg] per finger link
+    joint_effort: float = 1.0  # [N m] per hand joint (design: ~1 N m, POSITION_CONTROL force)
+    max_velocity: float = 1.0  # [rad/s] default closing speed omega (sets the grasp threshold)
+    joint_velocity_limit: float = 6.0  # [rad/s] URDF limit (hardware max)
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    lateral_friction: float = 1.0
+    spinning_friction: float = 0.01
+    restitution: float = 0.5  # pair restitution = product, so palm 0.5 x object 0.2 = 0.1
+    joint_damping: float = 0.01
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """SR-4000-like time-of-flight range camera (paper Sec. II-B-2)."""
+
+    width: int = 176
+    height: int = 144
+    deg_per_pixel: float = 0.23  # horizontal FOV = width * deg_per_pixel; fx = fy (square px)
+    # Optical centre and look-at point in the world frame [m]: on the far side of the table,
+    # facing the robot, 45 deg below horizontal; whole table top in view, spot at the centre.
+    position: tuple[float, float, float] = (1.85, 0.0, 2.0)
+    target: tuple[float, float, float] = (0.65, 0.0, 0.80)
+    min_range: float = 0.1  # [m] radial distance limits; outside -> NaN
+    max_range: float = 5.0
+    near_plane: float = 0.05  # [m] OpenGL clip planes (far must exceed max_range)
+    far_plane: float = 8.0
+    noise_sigma: float = 0.01  # [m] Gaussian depth noise at confidence 1 (~1 cm accuracy)
+    noise_low_confidence_gain: float = 1.0  # sigma *= 1 + gain * (1 - confidence)
+    grazing_angle_deg: float = 80.0  # incidence angle at which confidence reaches 0
+    edge_jump_min: float = 0.02  # [m] neighbour depth jump where edge confidence starts to fall
+    edge_jump_max: float = 0.06  # [m] jump at which edge confidence is 0
+
+
+@dataclass(frozen=True)
+class ObjectConfig:
+    """Random objects of Phase II: boxes, cylinders, spheres, 8-40 cm."""
+
+    size_min: float = 0.08  # [m]
+    size_max: float = 0.40
+    shape_weights: tuple[float, float, float] = (2000.0, 400.0, 400.0)  # box, cyl, sphere
+    density: float = 200.0  # [kg/m^3]; mass = clip(density * volume, mass_min, mass_max)
+    mass_min: float = 0.05
+    mass_max: float = 2.0
+    lateral_friction: float = 0.9
+    rolling_friction: float = 0.001
+    spinning_friction: float = 0.001
+    restitution: float = 0.2
+    cylinder_lying_probability: float = 0.5
+    drop_clearance: float = 0.001  # [m] gap above the table at spawn
+    moving_speed: float = 0.02  # [m/s] status "moving" above this linear speed
+    moving_angular_speed: float = 0.2  # [rad/s] ... or above this angular speed
+
+
+@dataclass(frozen=True)
+class TactileConfig:
+    include_environment: bool = True  # table/floor contacts count as touch, like a real skin
+    min_normal_force: float = 0.0  # [N] a zone is "on" if any contact point exceeds this
+
+
+@dataclass(frozen=True)
+class SimCellConfig:
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    table: TableConfig = field(default_factory=TableConfig)
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    hand: HandConfig = field(default_factory=HandConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    objects: ObjectConfig = field(default_factory=ObjectConfig)
+    tactile: TactileConfig = field(default_factory=TactileConfig)
+    # Default object spot (x, y) on the table top [m]; z is the table height.
+    object_spot: tuple[float, float] = (0.65, 0.0)
+
+    @property
+    def object_spot_xyz(self) -> tuple[float, float, float]:
+        """Object spot on the table surface (world frame, metres)."""
+        return (self.object_spot[0], self.object_spot[1], self.table.height)
+
+    @property
+    def shoulder_height(self) -> float:
+        return self.arm.bar_height + self.arm.shoulder_offset
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> SimCellConfig:
+        """Build from a (possibly partial) nested mapping; unknown keys raise ValueError."""
+        return _build(cls, data or {}, "")
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> SimCellConfig:
+        """Load a YAML file holding the same nested mapping as `to_dict()`."""
+        import yaml
+
+        with open(path, encoding="utf-8") as stream:
+            data = yaml.safe_load(stream) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: top level must be a mapping")
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain-Python mapping (tuples become lists), YAML-serialisable."""
+        return _to_plain(dataclasses.asdict(self))
+
+    def replace(self, **sections: Any) -> SimCellConfig:
+        """Copy with whole sections or fields replaced (dicts are merged into sections)."""
+        data = self.to_dict()
+        for key, value in sections.items():
+            if isinstance(value, dict) and isinstance(data.get(key), dict):
+                data[key].update(value)
+            elif dataclasses.is_dataclass(value):
+                data[key] = _to_plain(dataclasses.asdict(value))
+            else:
+                data[key] = value
+        return SimCellConfig.from_dict(data)
+
+
+def _to_plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_to_plain(v) for v in value]
+    return value
+
+
+def _convert(tp: Any, value: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ValueError(f"{where}: expected a mapping, got {value!r}")
+        return _build(tp, value, where)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{where}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+        if len(args) != len(value):
+            raise ValueError(f"{where}: expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if origin in (typing.Union, types.UnionType):
+        raise ValueError(f"{where}: unsupported union type")
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where}: expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not float(value).is_integer():
+            raise ValueError(f"{where}: expected an integer, got {value!r}")
+        return int(value)
+    if tp is float:
+        if isinstance(value, bool):
+            raise ValueError(f"{where}: expected a number, got {value!r}")
+        out = float(value)
+        if not math.isfinite(out):
+            raise ValueError(f"{where}: must be finite, got {value!r}")
+        return out
+    return value
+
+
+def _build(cls: Any, data: dict[str, Any], prefix: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"unknown config key(s) in '{prefix or 'root'}': {unknown}")
+    kwargs = {
+        key: _convert(hints[key], value, f"{prefix}.{key}" if prefix else key)
+        for key, value in data.items()
+    }
+    return cls(**kwargs)
