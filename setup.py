@@ -10,6 +10,7 @@ PACKAGE = "affordance_ros"
 # <prefix>/lib/affordance_ros/<name> (setup.cfg puts console scripts there).
 NODES = {
     "tactile_preprocessor": "affordance_ros.nodes.tactile_preprocessor:main",
+    "sim_bridge": "affordance_ros.nodes.sim_bridge:main",
 }
 
 setup(

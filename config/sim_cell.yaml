@@ -6,7 +6,7 @@
 # always generates its URDF from the config it is given.
 physics:
   timestep: 0.004166666666666667   # 1/240 s
-  solver_iterations: 50
+  solver_iterations: 30            # 50 costs ~30 % more; 20-25 let a held box slip out
   gravity: -9.81                   # m/s^2 along z
 table:                             # paper: 100 x 70 cm, 40 cm in front of the robot
   near_edge_x: 0.4

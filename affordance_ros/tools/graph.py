@@ -35,8 +35,14 @@ def isolated_domain() -> Iterator[int]:
     """Reserve a ROS_DOMAIN_ID no other process on this machine holds (domain_coordinator)."""
     import domain_coordinator
 
-    with domain_coordinator.domain_id() as domain:
+    # Not `with domain_id()`: its generator swallows an OSError raised in the body and then
+    # fails with "generator didn't stop", hiding the real error. Hold it, never throw into it.
+    reservation = domain_coordinator.domain_id()
+    domain = reservation.__enter__()
+    try:
         yield domain
+    finally:
+        reservation.__exit__(None, None, None)
 
 
 def graph_environment(domain_id: int, log_dir: str | os.PathLike | None = None) -> dict:
@@ -83,6 +89,7 @@ class NodeProcess:
         self.args = args
         self.proc: subprocess.Popen | None = None
         self.returncode: int | None = None
+        self._final_output: str | None = None  # kept after stop(): the log dir may be gone
 
     def start(self) -> NodeProcess:
         self._stdout = open(self.log_dir / f"{self.name}.out", "w+b")
@@ -91,6 +98,8 @@ class NodeProcess:
         return self
 
     def output(self) -> str:
+        if self._final_output is not None:
+            return self._final_output
         if not hasattr(self, "_stdout"):
             return ""
         self._stdout.flush()
@@ -109,6 +118,8 @@ class NodeProcess:
         """SIGINT, wait (bounded), then SIGKILL; with check, fail on a crash or unclean exit."""
         if self.proc is None:
             return 0
+        if self.returncode is not None:  # already stopped
+            return self.returncode
         crashed_before = self.proc.poll() is not None
         if not crashed_before:
             self.proc.send_signal(signal.SIGINT)
@@ -120,7 +131,7 @@ class NodeProcess:
             self.proc.wait(timeout=5)
             killed = True
         self.returncode = self.proc.returncode
-        out = self.output()
+        out = self._final_output = self.output()
         self._stdout.close()
         if check:
             if crashed_before:

@@ -132,12 +132,12 @@ def test_hand_closing_speed_is_the_max_velocity(fresh):
     fresh.step(120)  # 0.5 s at 0.5 rad/s -> 0.25 rad
     q = fresh.joint_state().positions[7:]
     i = HAND_JOINT_NAMES.index("index_joint_1")
-    # PyBullet applies gravity outside the motor constraint: palm down (rest pose), gravity
-    # helps the fingers close ~10 % faster than maxVelocity (~5 % at 1 rad/s).
-    assert q[i] == pytest.approx(0.25, abs=0.04)
+    # The cell ramps hand setpoints at the commanded speed: PyBullet's own maxVelocity is a
+    # soft cap (gravity acts outside the motor; closing was 10-50 % too fast without the ramp).
+    assert q[i] == pytest.approx(0.25, abs=0.015)
     fresh.set_hand_targets(hand_vector(FIST))  # default omega = 1 rad/s
     fresh.step(120)
-    assert fresh.joint_state().positions[7 + i] == pytest.approx(0.75, abs=0.06)
+    assert fresh.joint_state().positions[7 + i] == pytest.approx(0.75, abs=0.015)
 
 
 def test_validate_joint_command(fresh):

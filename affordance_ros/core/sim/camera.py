@@ -107,35 +107,36 @@ def depth_confidence(depth: np.ndarray, intrinsics: CameraIntrinsics,
     |z(p-d) - 2 z(p) + z(p+d)| (about 0 on planes, ~jump height at depth edges), mapped
     linearly from 1 at `edge_jump_min` to 0 at `edge_jump_max`. NaN depth -> 0, and so are
     pixels next to a NaN (mixed pixels at silhouettes)."""
-    z = depth.astype(np.float64)
-    xn, yn = intrinsics.ray_grid()
-    pts = np.stack([xn * z, yn * z, z], axis=-1)
-    du = np.gradient(pts, axis=1)
-    dv = np.gradient(pts, axis=0)
-    n = np.cross(du, dv)
-    ray = np.stack([xn, yn, np.ones_like(xn)], axis=-1)
+    # float32 and explicit component arithmetic: this runs for every rendered frame inside the
+    # sim loop (np.cross / np.gradient on stacked float64 points cost ~3x more).
+    z = depth.astype(np.float32)
+    xn, yn = (g.astype(np.float32) for g in intrinsics.ray_grid())
+    x, y = xn * z, yn * z
+    ux, uy, uz = (np.gradient(c, axis=1) for c in (x, y, z))
+    vx, vy, vz = (np.gradient(c, axis=0) for c in (x, y, z))
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     with np.errstate(invalid="ignore", divide="ignore"):
-        cos_inc = np.abs(np.sum(n * ray, axis=-1)) / (
-            np.linalg.norm(n, axis=-1) * np.linalg.norm(ray, axis=-1)
-        )
+        cos_inc = np.abs(nx * xn + ny * yn + nz) / (
+            np.sqrt(nx * nx + ny * ny + nz * nz) * np.sqrt(xn * xn + yn * yn + 1.0))
     cos_g = math.cos(math.radians(cfg.grazing_angle_deg))
     c_angle = np.clip((cos_inc - cos_g) / (1.0 - cos_g), 0.0, 1.0)
 
     zp = np.pad(z, 1, mode="edge")
     h, w = z.shape
-    center = zp[1:-1, 1:-1]
+    center2 = 2.0 * zp[1:-1, 1:-1]
     jump = np.zeros_like(z)
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         a = zp[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
         b = zp[1 - dr : 1 - dr + h, 1 - dc : 1 - dc + w]
-        d2 = np.abs(a - 2.0 * center + b)
-        jump = np.fmax(jump, np.where(np.isnan(d2), np.inf, d2))
-    span = max(cfg.edge_jump_max - cfg.edge_jump_min, 1e-9)
+        np.fmax(jump, np.abs(a - center2 + b), out=jump)  # fmax ignores NaN neighbours...
+    jump[~np.isfinite(zp[:-2, 1:-1] + zp[2:, 1:-1] + zp[1:-1, :-2] + zp[1:-1, 2:]
+                      + zp[:-2, :-2] + zp[2:, 2:] + zp[:-2, 2:] + zp[2:, :-2])] = np.inf
+    span = max(cfg.edge_jump_max - cfg.edge_jump_min, 1e-9)  # ...so flag NaN neighbours here
     c_edge = np.clip((cfg.edge_jump_max - jump) / span, 0.0, 1.0)
 
     conf = np.nan_to_num(c_angle * c_edge, nan=0.0)
     conf[np.isnan(z)] = 0.0
-    return conf.astype(np.float32)
+    return conf.astype(np.float32, copy=False)
 
 
 class RangeCamera:

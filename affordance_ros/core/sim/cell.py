@@ -157,6 +157,15 @@ class SimCell:
                              spinningFriction=h.spinning_friction, restitution=h.restitution,
                              physicsClientId=c)
 
+        # Hand setpoint ramp state, HAND_JOINT_NAMES order (see _step_hand_ramp).
+        self._hand_slot = {name: k for k, name in enumerate(HAND_JOINT_NAMES)}
+        self._hand_indices = [self._joint_index[n] for n in HAND_JOINT_NAMES]
+        self._hand_goal = np.zeros(len(HAND_JOINT_NAMES))
+        self._hand_cmd = np.zeros(len(HAND_JOINT_NAMES))
+        self._hand_rate = np.full(len(HAND_JOINT_NAMES), h.max_velocity)
+        self._hand_force = np.full(len(HAND_JOINT_NAMES), h.joint_effort)
+        self._hand_ramping = False
+
         self.camera = RangeCamera(cfg.camera, np.random.default_rng([self.seed, 1]))
         self.reset()
 
@@ -217,6 +226,7 @@ class SimCell:
                 self._apply_targets(self._follower.joint_names, q, v, None, None)
                 if self._follower.done(t_next):
                     self._follower = None
+            self._step_hand_ramp()
             p.stepSimulation(physicsClientId=self.client)
             self._step_count += 1
 
@@ -288,7 +298,8 @@ class SimCell:
                              f"got {len(positions)}")
         self.set_joint_targets(HAND_JOINT_NAMES, positions, None, max_velocities, forces)
 
-    def _apply_targets(self, names, positions, velocities, max_velocities, forces) -> None:
+    def _apply_targets(self, names, positions, velocities, max_velocities, forces,
+                       teleport: bool = False) -> None:
         n = len(names)
         pos = np.asarray(positions, float).reshape(-1)
         vel = np.zeros(n) if velocities is None else np.asarray(velocities, float).reshape(-1)
@@ -298,11 +309,23 @@ class SimCell:
         arm, hand = self.config.arm, self.config.hand
         for k, name in enumerate(names):
             lim = self.joint_limits[name]
-            is_hand = not name.startswith("arm_")
+            is_hand = name in self._hand_slot
             if maxv is not None:
                 mv = float(maxv[k])
+            elif is_hand and velocities is not None:  # a trajectory sets its own timing
+                mv = lim.velocity
             else:
                 mv = hand.max_velocity if is_hand else lim.velocity
+            if is_hand:
+                # Hand joints go through the setpoint ramp (see _step_hand_ramp).
+                s = self._hand_slot[name]
+                self._hand_goal[s] = pos[k]
+                self._hand_rate[s] = mv
+                self._hand_force[s] = float(frc[k]) if frc is not None else lim.effort
+                if teleport:
+                    self._hand_cmd[s] = pos[k]
+                self._hand_ramping = True
+                continue
             p.setJointMotorControl2(
                 self.robot, self._joint_index[name], p.POSITION_CONTROL,
                 targetPosition=float(pos[k]), targetVelocity=float(vel[k]),
@@ -311,6 +334,29 @@ class SimCell:
                 velocityGain=hand.velocity_gain if is_hand else arm.velocity_gain,
                 maxVelocity=mv, physicsClientId=self.client,
             )
+
+    def _step_hand_ramp(self) -> None:
+        """Move the hand's position setpoints towards their goals at the commanded speed.
+
+        PyBullet's maxVelocity is a soft cap (gravity acts outside the motor, and fewer solver
+        iterations let fingers close up to ~50 % faster), yet the finger closing speed is what
+        sets the paper's grasp/hit threshold. A servo-style setpoint ramp with velocity
+        feed-forward makes the closing speed the commanded one."""
+        if not self._hand_ramping:
+            return
+        dt = self.timestep
+        step = np.clip(self._hand_goal - self._hand_cmd, -self._hand_rate * dt,
+                       self._hand_rate * dt)
+        self._hand_cmd += step
+        hand = self.config.hand
+        n = len(self._hand_indices)
+        p.setJointMotorControlArray(
+            self.robot, self._hand_indices, p.POSITION_CONTROL,
+            targetPositions=self._hand_cmd.tolist(), targetVelocities=(step / dt).tolist(),
+            forces=self._hand_force.tolist(), positionGains=[hand.position_gain] * n,
+            velocityGains=[hand.velocity_gain] * n, physicsClientId=self.client)
+        if not np.any(step):
+            self._hand_ramping = False  # goals reached; the last call holds them (zero speed)
 
     def follow_trajectory(self, joint_names: Sequence[str], points: Sequence,
                           start_time: float | None = None) -> TrajectoryFollower:
@@ -359,7 +405,7 @@ class SimCell:
             j = self._joint_index[name]
             p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=self.client)
             p.resetJointState(self._ik_robot, j, float(q), 0.0, physicsClientId=self._ik_client)
-        self._apply_targets(list(names), positions, None, None, None)
+        self._apply_targets(list(names), positions, None, None, None, teleport=True)
 
     def set_arm_configuration(self, q: Sequence[float]) -> None:
         """Teleport the 7 arm joints to `q` [rad] and hold them."""

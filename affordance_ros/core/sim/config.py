@@ -20,7 +20,7 @@ from typing import Any
 @dataclass(frozen=True)
 class PhysicsConfig:
     timestep: float = 1.0 / 240.0  # [s]
-    solver_iterations: int = 50
+    solver_iterations: int = 30
     gravity: float = -9.81  # [m/s^2] along world z
 
 

@@ -1,0 +1,308 @@
+"""sim_bridge: the PyBullet cell in place of the Motoman arm, the Gifu hand and the SR-4000.
+
+Publishes exactly what the hardware drivers publish (/joint_states, /tactile/contacts,
+/camera/depth/image + /camera/confidence + /camera/camera_info with one stamp, /camera/pose)
+plus /clock, and follows the same commands (/arm_controller/joint_trajectory,
+/hand_controller/commands). Sim-only services: ~/reset, ~/spawn_object, ~/object_ground_truth.
+
+Time runs in lock-step: the main thread steps the physics, publishes the streams that are due
+on the sim clock and paces itself to `real_time_factor` (1 = wall clock, 10 = ten times
+faster, 0 = as fast as possible). Commands and services run on an executor thread that sleeps
+in the middleware until something arrives (a spin_once per step costs ~0.7 ms, more than the
+physics step) and apply between two steps under `self.lock`.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from affordance_interfaces.msg import ObjectState, TactileContacts
+from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
+from affordance_ros.core.sim import SimCell, SimCellConfig
+from affordance_ros.core.sim.lockstep import Pacer, StreamSchedule
+from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stamp_to_sec, stream_qos
+
+
+class SimBridge(Node):
+    def __init__(self):
+        super().__init__("sim_bridge")
+        p = self.declare_parameter
+        config_file = p("sim_config_file", "").value
+        seed = p("seed", 0).value
+        self.real_time_factor = float(p("real_time_factor", 1.0).value)
+        rates = {
+            "clock": p("clock_rate", 240.0).value,
+            "joint_states": p("joint_state_rate", 240.0).value,
+            "tactile": p("tactile_rate", 240.0).value,
+            "camera": p("camera_rate", 2.0).value,
+        }
+        self.camera_noise = p("camera_noise", True).value
+        self.render_without_subscribers = p("render_without_subscribers", False).value
+        self.hand_max_velocity = float(p("hand_max_velocity", 0.0).value)  # 0 = sim config
+        self.world_frame = p("world_frame", "world").value
+        self.status_period = float(p("status_period", 10.0).value)  # [s wall] 0 = silent
+        depth = p("qos_depth", 100).value
+
+        config = SimCellConfig.from_yaml(config_file) if config_file else SimCellConfig()
+        self.cell = SimCell(config, seed=seed)
+        self.schedule = StreamSchedule(rates, start_time=self.cell.time)
+        self.pacer = Pacer(self.real_time_factor, sim_start=self.cell.time)
+
+        qos = stream_qos(depth)
+        self.clock_pub = self.create_publisher(Clock, "/clock", stream_qos(10))
+        self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
+        self.tactile_pub = self.create_publisher(TactileContacts, "/tactile/contacts", qos)
+        cam_qos = stream_qos(10)
+        self.depth_pub = self.create_publisher(Image, "/camera/depth/image", cam_qos)
+        self.conf_pub = self.create_publisher(Image, "/camera/confidence", cam_qos)
+        self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", cam_qos)
+        self.pose_pub = self.create_publisher(PoseStamped, "/camera/pose", latched_qos())
+        self.create_subscription(JointTrajectory, "/arm_controller/joint_trajectory",
+                                 self.on_trajectory, stream_qos(10))
+        self.create_subscription(Float64MultiArray, "/hand_controller/commands",
+                                 self.on_hand_command, qos)
+        self.create_service(Trigger, "~/reset", self.on_reset)
+        self.create_service(SpawnObject, "~/spawn_object", self.on_spawn)
+        self.create_service(GetObjectGroundTruth, "~/object_ground_truth", self.on_ground_truth)
+
+        self.lock = threading.Lock()  # the cell is touched by the loop and by callbacks
+        self.refused = 0
+        self.frames = 0
+        self._publish_camera_pose()
+        self.get_logger().info(
+            f"PyBullet cell ready (seed {seed}, dt {self.cell.timestep:.5f} s, "
+            f"real_time_factor {self.real_time_factor:g}, rates {self.schedule.rates})")
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> None:
+        """Step, publish what is due; pace to real_time_factor. Callbacks run on another
+        thread (see module docstring) and take self.lock, so they land between steps."""
+        publish = {"clock": self.publish_clock, "joint_states": self.publish_joint_states,
+                   "tactile": self.publish_tactile, "camera": self.publish_camera}
+        status_due = time.monotonic() + self.status_period
+        while rclpy.ok(context=self.context):
+            with self.lock:
+                self.cell.step()
+                t = self.cell.time
+                for stream in self.schedule.due(t):
+                    publish[stream](t)
+            wait = self.pacer.wait_time(t)
+            if wait > 0:
+                time.sleep(wait)
+            if self.status_period > 0 and time.monotonic() > status_due:
+                status_due += self.status_period
+                self.get_logger().info(
+                    f"sim time {t:.1f} s, real-time factor {self.pacer.achieved(t):.1f}, "
+                    f"{self.frames} camera frames, {self.refused} commands refused")
+
+    # ------------------------------------------------------------------ streams
+    def publish_clock(self, t: float) -> None:
+        self.clock_pub.publish(Clock(clock=sec_to_stamp(t)))
+
+    def publish_joint_states(self, t: float) -> None:
+        js = self.cell.joint_state()
+        msg = JointState(name=list(js.names), position=js.positions.tolist(),
+                         velocity=js.velocities.tolist(), effort=js.efforts.tolist())
+        msg.header.stamp = sec_to_stamp(t)
+        msg.header.frame_id = "base_link"
+        self.joint_pub.publish(msg)
+
+    def publish_tactile(self, t: float) -> None:
+        reading = self.cell.tactile()
+        msg = TactileContacts(zone_names=list(reading.zone_names),
+                              contact=reading.contact.tolist(), force=reading.force.tolist())
+        msg.header.stamp = sec_to_stamp(t)
+        msg.header.frame_id = "palm"
+        self.tactile_pub.publish(msg)
+
+    def publish_camera(self, t: float) -> None:
+        # Rendering costs ~130 physics steps: skip it when nobody listens.
+        if not self.render_without_subscribers and (
+                self.depth_pub.get_subscription_count() + self.conf_pub.get_subscription_count()
+                + self.info_pub.get_subscription_count()) == 0:
+            return
+        image = self.cell.render_camera(noise=self.camera_noise)
+        stamp = sec_to_stamp(t)
+        frame = image.frame_id
+        self.depth_pub.publish(float_image(image.depth, stamp, frame))
+        self.conf_pub.publish(float_image(image.confidence, stamp, frame))
+        self.info_pub.publish(camera_info(image.intrinsics, stamp, frame))
+        self.frames += 1
+
+    def _publish_camera_pose(self) -> None:
+        position, orientation = self.cell.camera_pose()
+        msg = PoseStamped()
+        msg.header.stamp = sec_to_stamp(self.cell.time)
+        msg.header.frame_id = self.world_frame
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, position)
+        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+         msg.pose.orientation.w) = map(float, orientation)
+        self.pose_pub.publish(msg)
+
+    # ------------------------------------------------------------------ commands
+    def on_trajectory(self, msg: JointTrajectory) -> None:
+        points = [{"positions": list(pt.positions),
+                   "velocities": list(pt.velocities) or None,
+                   "time_from_start": stamp_to_sec(pt.time_from_start)} for pt in msg.points]
+        start = stamp_to_sec(msg.header.stamp)
+        now = self.cell.time
+        # ROS convention: a zero stamp means "start now"; a stamp in the past starts now too
+        # (the points are not replayed faster to catch up).
+        start = now if start <= 0 or start < now else start
+        try:
+            with self.lock:
+                self.cell.follow_trajectory(list(msg.joint_names), points, start_time=start)
+        except ValueError as exc:
+            self._refuse("/arm_controller/joint_trajectory", exc)
+            return
+        self.get_logger().debug(
+            f"following {len(points)}-point trajectory from t={start:.3f} s")
+
+    def on_hand_command(self, msg: Float64MultiArray) -> None:
+        try:
+            values = [float(v) for v in msg.data]
+            bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+            if bad:
+                raise ValueError(f"non-finite hand target(s) at index {bad}")
+            maxv = self.hand_max_velocity if self.hand_max_velocity > 0 else None
+            with self.lock:
+                self.cell.set_hand_targets(values, max_velocities=maxv)
+        except ValueError as exc:
+            self._refuse("/hand_controller/commands", exc)
+
+    def _refuse(self, topic: str, exc: Exception) -> None:
+        self.refused += 1
+        self.get_logger().error(f"refused command #{self.refused} on {topic}: {exc}")
+
+    # ------------------------------------------------------------------ services
+    def on_reset(self, request, response):
+        with self.lock:
+            self.cell.reset()
+            self.pacer.restart(self.cell.time)
+        response.success, response.message = True, "arm at rest, hand open, objects removed"
+        self.get_logger().info("reset")
+        return response
+
+    def on_spawn(self, request, response):
+        with self.lock:
+            return self._spawn(request, response)
+
+    def _spawn(self, request, response):
+        try:
+            if request.clear_existing:
+                self.cell.remove_objects()
+            position = orientation = None
+            if request.use_pose:
+                pp, po = request.pose.position, request.pose.orientation
+                position = (pp.x, pp.y, pp.z)
+                orientation = (po.x, po.y, po.z, po.w)
+                if not all(math.isfinite(v) for v in (*position, *orientation)):
+                    raise ValueError("pose has non-finite values")
+                if np.linalg.norm(orientation) < 1e-9:
+                    raise ValueError("pose orientation is a zero quaternion")
+            body = self.cell.spawn_object(request.shape or None,
+                                          list(request.dimensions) or None,
+                                          position=position, orientation=orientation)
+        except ValueError as exc:
+            response.success, response.message = False, f"spawn refused: {exc}"
+            self.get_logger().error(response.message)
+            return response
+        state = next(s for s in self.cell.object_ground_truth() if s.id == body)
+        response.success = True
+        response.object = object_state_msg(state)
+        response.message = (f"spawned {state.shape} {np.round(state.dimensions, 3).tolist()} m "
+                            f"at {np.round(state.position, 3).tolist()}")
+        self.get_logger().info(response.message)
+        return response
+
+    def on_ground_truth(self, request, response):
+        with self.lock:
+            response.stamp = sec_to_stamp(self.cell.time)
+            states = self.cell.object_ground_truth()
+        response.success = True
+        response.objects = [object_state_msg(s) for s in states]
+        response.message = f"{len(response.objects)} object(s)"
+        return response
+
+    def close(self) -> None:
+        self.cell.close()
+
+
+def float_image(values: np.ndarray, stamp, frame_id: str) -> Image:
+    """32FC1 little-endian image (REP 118 for depth: metres, NaN = no return)."""
+    values = np.ascontiguousarray(values, dtype="<f4")
+    h, w = values.shape
+    msg = Image(height=h, width=w, encoding="32FC1", is_bigendian=0, step=w * 4)
+    msg.data = array.array("B", values.tobytes())
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def camera_info(intr, stamp, frame_id: str) -> CameraInfo:
+    msg = CameraInfo(width=int(intr.width), height=int(intr.height),
+                     distortion_model="plumb_bob", d=[0.0] * 5)
+    msg.k = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def object_state_msg(state) -> ObjectState:
+    msg = ObjectState(id=int(state.id), shape=state.shape,
+                      dimensions=[float(d) for d in state.dimensions], status=state.status)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, state.position)
+    (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+     msg.pose.orientation.w) = map(float, state.orientation)
+    (msg.linear_velocity.x, msg.linear_velocity.y,
+     msg.linear_velocity.z) = map(float, state.linear_velocity)
+    return msg
+
+
+def _spin(executor) -> None:
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimBridge()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
+        spinner.start()
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
