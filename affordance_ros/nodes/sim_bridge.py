@@ -81,6 +81,8 @@ class SimBridge(Node):
         self.create_service(GetObjectGroundTruth, "~/object_ground_truth", self.on_ground_truth)
 
         self.lock = threading.Lock()  # the cell is touched by the loop and by callbacks
+        self._joint_names = list(self.cell.joint_names)
+        self._zone_names = list(self.cell.tactile().zone_names)
         self.refused = 0
         self.frames = 0
         self._publish_camera_pose()
@@ -116,16 +118,17 @@ class SimBridge(Node):
 
     def publish_joint_states(self, t: float) -> None:
         js = self.cell.joint_state()
-        msg = JointState(name=list(js.names), position=js.positions.tolist(),
-                         velocity=js.velocities.tolist(), effort=js.efforts.tolist())
+        # array('d') takes rclpy's fast path for float64[] (lists are checked item by item)
+        msg = JointState(name=self._joint_names, position=float_array(js.positions),
+                         velocity=float_array(js.velocities), effort=float_array(js.efforts))
         msg.header.stamp = sec_to_stamp(t)
         msg.header.frame_id = "base_link"
         self.joint_pub.publish(msg)
 
     def publish_tactile(self, t: float) -> None:
         reading = self.cell.tactile()
-        msg = TactileContacts(zone_names=list(reading.zone_names),
-                              contact=reading.contact.tolist(), force=reading.force.tolist())
+        msg = TactileContacts(zone_names=self._zone_names, contact=reading.contact.tolist(),
+                              force=float_array(reading.force))
         msg.header.stamp = sec_to_stamp(t)
         msg.header.frame_id = "palm"
         self.tactile_pub.publish(msg)
@@ -241,6 +244,10 @@ class SimBridge(Node):
 
     def close(self) -> None:
         self.cell.close()
+
+
+def float_array(values: np.ndarray) -> array.array:
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
 def float_image(values: np.ndarray, stamp, frame_id: str) -> Image:
