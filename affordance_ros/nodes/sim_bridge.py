@@ -36,6 +36,7 @@ from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
 from affordance_ros.core.sim import SimCell, SimCellConfig
 from affordance_ros.core.sim.lockstep import Pacer, StreamSchedule
 from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stamp_to_sec, stream_qos
+from affordance_ros.nodes.conversions import array_to_image
 
 
 class SimBridge(Node):
@@ -142,8 +143,9 @@ class SimBridge(Node):
         image = self.cell.render_camera(noise=self.camera_noise)
         stamp = sec_to_stamp(t)
         frame = image.frame_id
-        self.depth_pub.publish(float_image(image.depth, stamp, frame))
-        self.conf_pub.publish(float_image(image.confidence, stamp, frame))
+        # 32FC1 little-endian; depth per REP 118 (metres, NaN = no return)
+        self.depth_pub.publish(array_to_image(image.depth, stamp, frame))
+        self.conf_pub.publish(array_to_image(image.confidence, stamp, frame))
         self.info_pub.publish(camera_info(image.intrinsics, stamp, frame))
         self.frames += 1
 
@@ -248,17 +250,6 @@ class SimBridge(Node):
 
 def float_array(values: np.ndarray) -> array.array:
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
-
-
-def float_image(values: np.ndarray, stamp, frame_id: str) -> Image:
-    """32FC1 little-endian image (REP 118 for depth: metres, NaN = no return)."""
-    values = np.ascontiguousarray(values, dtype="<f4")
-    h, w = values.shape
-    msg = Image(height=h, width=w, encoding="32FC1", is_bigendian=0, step=w * 4)
-    msg.data = array.array("B", values.tobytes())
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    return msg
 
 
 def camera_info(intr, stamp, frame_id: str) -> CameraInfo:
