@@ -4,7 +4,6 @@ conversions, QoS profiles, and a standard main()."""
 from __future__ import annotations
 
 import dataclasses
-import sys
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -55,21 +54,22 @@ def declare_config(node, config_cls, prefix: str = ""):
     return config_cls(**values)
 
 
-def run_node(node_factory, args=None) -> int:
-    """rclpy.init -> spin -> clean shutdown on Ctrl-C / SIGTERM, as ros2/examples nodes do."""
+def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
+    """rclpy.init -> spin -> clean shutdown on Ctrl-C / SIGTERM, as ros2/examples nodes do.
+
+    `spin(node)` defaults to rclpy.spin; a node that owns resources releases them in close()."""
     rclpy.init(args=args)
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
+            if hasattr(node, "close"):
+                node.close()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
-
-def exit_code(code: int) -> None:
-    sys.exit(code)

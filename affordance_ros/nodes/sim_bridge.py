@@ -35,7 +35,13 @@ from affordance_interfaces.msg import ObjectState, TactileContacts
 from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
 from affordance_ros.core.sim import SimCell, SimCellConfig
 from affordance_ros.core.sim.lockstep import Pacer, StreamSchedule
-from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stamp_to_sec, stream_qos
+from affordance_ros.nodes.common import (
+    latched_qos,
+    run_node,
+    sec_to_stamp,
+    stamp_to_sec,
+    stream_qos,
+)
 from affordance_ros.nodes.conversions import array_to_image
 
 
@@ -274,31 +280,23 @@ def object_state_msg(state) -> ObjectState:
     return msg
 
 
-def _spin(executor) -> None:
+def _spin_callbacks(executor) -> None:
     try:
         executor.spin()
     except ExternalShutdownException:
         pass
 
 
+def spin_lockstep(node: SimBridge) -> None:
+    """Callbacks on a daemon executor thread, the physics loop on this one."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    threading.Thread(target=_spin_callbacks, args=(executor,), daemon=True).start()
+    node.run()
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimBridge()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spinner.start()
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimBridge, args, spin=spin_lockstep)
 
 
 if __name__ == "__main__":
