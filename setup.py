@@ -11,6 +11,8 @@ PACKAGE = "affordance_ros"
 NODES = {
     "tactile_preprocessor": "affordance_ros.nodes.tactile_preprocessor:main",
     "sim_bridge": "affordance_ros.nodes.sim_bridge:main",
+    "motion_controller": "affordance_ros.nodes.motion_controller:main",
+    "range_features": "affordance_ros.nodes.range_features:main",
 }
 
 setup(

@@ -15,7 +15,7 @@ table:                             # paper: 100 x 70 cm, 40 cm in front of the r
   center_y: 0.0
   height: 0.75                     # top surface
   thickness: 0.04
-  lateral_friction: 0.5            # pair friction = product (object 0.9 -> 0.45): hits slide
+  lateral_friction: 0.3            # pair friction = product (object 0.9 -> 0.27): hits slide on
   restitution: 0.0
 arm:                               # Motoman SIA10-like, all zeros = straight up
   bar_height: 1.1                  # S axis; shoulder (L axis) at 1.25 = table + 0.5
@@ -45,13 +45,13 @@ hand:                              # Gifu-like, 23 cm wrist -> middle fingertip
   thumb_tilt: 0.35
   finger_link_mass: 0.04
   joint_effort: 1.0                # N m per joint (design: ~1 N m)
-  max_velocity: 1.0                # rad/s default closing speed omega (grasp/hit threshold)
+  max_velocity: 1.0                # rad/s hand ramp when a command gives none (reflex: own omega)
   joint_velocity_limit: 6.0
   position_gain: 0.3
   velocity_gain: 1.0
   lateral_friction: 1.0
   spinning_friction: 0.01
-  restitution: 0.5                 # pair restitution = product (object 0.2 -> 0.1)
+  restitution: 0.5                 # pair restitution = product (object 1.0 -> 0.5)
   joint_damping: 0.01
 camera:                            # SR-4000-like
   width: 176
@@ -78,7 +78,7 @@ objects:
   lateral_friction: 0.9
   rolling_friction: 0.001
   spinning_friction: 0.001
-  restitution: 0.2
+  restitution: 1.0                 # x hand 0.5 = 0.5 (hits knock objects away), x table 0 = 0
   cylinder_lying_probability: 0.5
   drop_clearance: 0.001
   moving_speed: 0.02
@@ -86,4 +86,5 @@ objects:
 tactile:
   include_environment: true        # table/floor contacts count as touch (objects always do)
   min_normal_force: 0.0
+  hold_time: 0.02                  # s a zone stays on after its last contact (skin relaxation)
 object_spot: [0.65, 0.0]           # x, y on the table top; z = table height

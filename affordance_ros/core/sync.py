@@ -16,7 +16,8 @@ class StampSynchronizer:
     and at most `queue_size` incomplete stamps are kept.
     """
 
-    def __init__(self, keys: Sequence[Hashable], queue_size: int = 10):
+    def __init__(self, keys: Sequence[Hashable], queue_size: int = 10, on_drop=None):
+        """on_drop(stamp, missing_keys) is called for every incomplete set discarded."""
         if not keys:
             raise ValueError("need at least one key")
         if queue_size < 1:
@@ -25,6 +26,12 @@ class StampSynchronizer:
         self.queue_size = int(queue_size)
         self._pending: OrderedDict = OrderedDict()  # stamp -> {key: item}
         self.dropped = 0  # incomplete stamps discarded
+        self._on_drop = on_drop
+
+    def _drop(self, stamp, parts) -> None:
+        self.dropped += 1
+        if self._on_drop is not None:
+            self._on_drop(stamp, tuple(k for k in self.keys if k not in parts))
 
     def add(self, key: Hashable, stamp, item) -> dict | None:
         """Add one item; return {key: item} for its stamp if that set is now complete."""
@@ -34,8 +41,7 @@ class StampSynchronizer:
         if parts is None:
             parts = self._pending[stamp] = {}
             while len(self._pending) > self.queue_size:
-                self._pending.popitem(last=False)
-                self.dropped += 1
+                self._drop(*self._pending.popitem(last=False))
         parts[key] = item
         if len(parts) < len(self.keys):
             return None
@@ -44,4 +50,4 @@ class StampSynchronizer:
             old_stamp, old_parts = self._pending.popitem(last=False)
             if old_stamp == stamp:
                 return old_parts
-            self.dropped += 1
+            self._drop(old_stamp, old_parts)

@@ -48,16 +48,18 @@ def array_to_image(values: np.ndarray, stamp, frame_id: str, encoding: str = "32
     return msg
 
 
-def rgb_to_image(rgb: np.ndarray, stamp, frame_id: str):
-    """(h, w, 3) uint8 RGB -> sensor_msgs/Image rgb8 (shown as-is by RViz and Foxglove)."""
+def color_to_image(pixels: np.ndarray, stamp, frame_id: str, encoding: str = "bgr8"):
+    """(h, w, 3) uint8 -> sensor_msgs/Image bgr8 / rgb8 (shown as-is by RViz and Foxglove)."""
     from sensor_msgs.msg import Image
 
-    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
-    h, w, c = rgb.shape
-    if c != 3:
-        raise ConversionError(f"expected 3 channels, got {c}")
-    msg = Image(height=h, width=w, encoding="rgb8", is_bigendian=0, step=w * 3)
-    msg.data = array.array("B", rgb.tobytes())
+    if encoding not in ("bgr8", "rgb8"):
+        raise ConversionError(f"unsupported colour encoding {encoding}")
+    pixels = np.ascontiguousarray(pixels, dtype=np.uint8)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise ConversionError(f"expected an (h, w, 3) image, got shape {pixels.shape}")
+    h, w, _ = pixels.shape
+    msg = Image(height=h, width=w, encoding=encoding, is_bigendian=0, step=w * 3)
+    msg.data = array.array("B", pixels.tobytes())
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     return msg

@@ -53,14 +53,14 @@ class SimBridge(Node):
         seed = p("seed", 0).value
         self.real_time_factor = float(p("real_time_factor", 1.0).value)
         rates = {
-            "clock": p("clock_rate", 240.0).value,
+            "clock": p("clock_rate", 100.0).value,
             "joint_states": p("joint_state_rate", 240.0).value,
             "tactile": p("tactile_rate", 240.0).value,
             "camera": p("camera_rate", 2.0).value,
         }
         self.camera_noise = p("camera_noise", True).value
         self.render_without_subscribers = p("render_without_subscribers", False).value
-        self.hand_max_velocity = float(p("hand_max_velocity", 0.0).value)  # 0 = sim config
+        self.hand_max_velocity = float(p("hand_max_velocity", 6.0).value)  # 0 = sim config
         self.world_frame = p("world_frame", "world").value
         self.status_period = float(p("status_period", 10.0).value)  # [s wall] 0 = silent
         depth = p("qos_depth", 100).value
@@ -226,9 +226,12 @@ class SimBridge(Node):
                     raise ValueError("pose has non-finite values")
                 if np.linalg.norm(orientation) < 1e-9:
                     raise ValueError("pose orientation is a zero quaternion")
+            if not (math.isfinite(request.mass) and request.mass >= 0):
+                raise ValueError(f"mass must be >= 0 (0 = default), got {request.mass}")
             body = self.cell.spawn_object(request.shape or None,
                                           list(request.dimensions) or None,
-                                          position=position, orientation=orientation)
+                                          position=position, orientation=orientation,
+                                          mass=request.mass or None)
         except ValueError as exc:
             response.success, response.message = False, f"spawn refused: {exc}"
             self.get_logger().error(response.message)

@@ -210,6 +210,26 @@ def test_tactile_zones(fresh):
     assert tr.force[TACTILE_ZONES.index("middle_link_3")] == pytest.approx(0.05 * 9.81, rel=0.2)
 
 
+def test_tactile_hold_time(fresh):
+    """A zone stays on for tactile.hold_time after its last contact (a skin relaxing after a
+    tap), so a one-step bounce is still seen by the 240 Hz touch pipeline."""
+    hold_palm_up(fresh)
+    pos, _ = fresh.palm_pose()
+    fresh.spawn_object("box", (0.06, 0.06, 0.04), position=pos + [0, 0, 0.021],
+                       orientation=[0, 0, 0, 1], mass=0.2)
+    fresh.step(30)
+    assert fresh.tactile().contact[-1]
+    fresh.remove_objects()
+    held = int(np.ceil(fresh.config.tactile.hold_time / fresh.timestep)) - 1  # 4 steps
+    on = []
+    for _ in range(held + 3):
+        fresh.step()
+        tr = fresh.tactile()
+        on.append(bool(tr.contact[-1]))
+        assert tr.force[-1] == 0
+    assert held >= 3 and on == [True] * held + [False] * 3
+
+
 def test_fingers_hold_a_box_upside_down(fresh):
     hold_palm_up(fresh)
     pos, _ = fresh.palm_pose()

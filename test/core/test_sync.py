@@ -20,11 +20,13 @@ def test_older_incomplete_stamps_are_dropped_when_a_newer_one_completes():
     assert sync.add("b", 1, "late") is None  # a late part starts a new pending set
 
 
-def test_queue_is_bounded():
-    sync = StampSynchronizer(("a", "b"), queue_size=3)
+def test_queue_is_bounded_and_drops_are_reported():
+    drops = []
+    sync = StampSynchronizer(("a", "b"), queue_size=3, on_drop=lambda s, m: drops.append((s, m)))
     for t in range(10):
         sync.add("a", t, t)
     assert sync.dropped == 7
+    assert drops[0] == (0, ("b",)) and len(drops) == 7
     assert sync.add("b", 9, "b") == {"a": 9, "b": "b"}
     with pytest.raises(KeyError):
         sync.add("c", 0, None)

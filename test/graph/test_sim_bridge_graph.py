@@ -36,10 +36,11 @@ def test_streams_clock_and_camera(launch, probe, share_dir):
     probe.wait_until(lambda: len(depth) >= 4 and len(conf) >= 4 and len(info) >= 4, 30.0,
                      "four camera frames")
 
-    # /clock advances in sim time steps of 1/240 s
-    ticks = [stamp(c.clock) for c in clock]
-    assert ticks[-1] > ticks[0] and np.all(np.diff(ticks) > 0)
-    assert min(np.diff(ticks)) == pytest.approx(1 / 240, abs=1e-6)
+    # /clock advances at clock_rate (100 Hz), on physics steps of 1/240 s
+    ticks = np.array([stamp(c.clock) for c in clock])
+    steps = np.diff(ticks) * 240
+    assert np.all(steps >= 1) and np.allclose(steps, np.round(steps), atol=1e-4)
+    assert np.mean(np.diff(ticks)) == pytest.approx(0.01, rel=0.05)
 
     js = joints[-1]
     assert list(js.name) == list(JOINT_NAMES) and len(js.position) == 23

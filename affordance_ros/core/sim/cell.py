@@ -1,8 +1,9 @@
 """The simulated cell: Motoman-like arm + 16-DOF hand on a bar, table, range camera (PyBullet).
 
 Stands in for the hardware behind the `sim_bridge` node and runs in-process for batch
-experiments. Each SimCell owns two PyBullet DIRECT clients (the world, and a robot-only
-kinematic copy for IK) and passes physicsClientId on every call, so several cells can live in
+experiments. Each SimCell owns two PyBullet DIRECT clients (the world, and the robot-only
+kinematic model `motion.kinematics.ArmKinematics` that FK/IK run on, the same class a hardware
+motion controller uses) and passes physicsClientId on every call, so several cells can live in
 one process. Everything random draws from generators seeded by `seed`: objects from one
 stream, camera noise and IK restarts from their own streams, so rendering or IK calls never
 change which objects get spawned.
@@ -34,7 +35,6 @@ from affordance_ros.core.hand_model import (
 from affordance_ros.core.sim import objects as obj
 from affordance_ros.core.sim.camera import RangeCamera, RangeImage
 from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.sim.geometry import quaternion_angle, rotation_error
 from affordance_ros.core.sim.trajectory_follower import TrajectoryFollower
 from affordance_ros.core.sim.urdf_gen import cell_urdf, table_urdf
 
@@ -84,7 +84,6 @@ class SimCell:
         cfg = self.config
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
-        self._ik_rng = np.random.default_rng([self.seed, 2])
         self._step_count = 0
         self._follower: TrajectoryFollower | None = None
         self._objects: dict[int, _ObjectRecord] = {}
@@ -96,8 +95,13 @@ class SimCell:
         table_path.write_text(table_urdf(cfg))
 
         self.client = p.connect(p.DIRECT)
-        self._ik_client = p.connect(p.DIRECT)
         self._closed = False
+        # Imported here: motion.kinematics imports sim.geometry, whose package imports us.
+        from affordance_ros.core.motion.kinematics import ArmKinematics
+
+        self.kinematics = ArmKinematics(cell_path, ARM_JOINT_NAMES, PALM_FRAME,
+                                        rest_pose=cfg.arm.rest_pose,
+                                        rng=np.random.default_rng([self.seed, 2]))
         c = self.client
         p.setPhysicsEngineParameter(
             fixedTimeStep=cfg.physics.timestep,
@@ -122,8 +126,6 @@ class SimCell:
                                        physicsClientId=c)
         p.changeDynamics(self.table, -1, lateralFriction=t.lateral_friction,
                          restitution=t.restitution, physicsClientId=c)
-        self._ik_robot = p.loadURDF(str(cell_path), useFixedBase=True, flags=flags,
-                                    physicsClientId=self._ik_client)
 
         self._joint_index: dict[str, int] = {}
         self._link_index: dict[str, int] = {"base_link": -1}
@@ -165,6 +167,8 @@ class SimCell:
         self._hand_rate = np.full(len(HAND_JOINT_NAMES), h.max_velocity)
         self._hand_force = np.full(len(HAND_JOINT_NAMES), h.joint_effort)
         self._hand_ramping = False
+        # Step count of each zone's last contact (for tactile.hold_time).
+        self._zone_last_step = np.full(len(TACTILE_ZONES), -(10**9))
 
         self.camera = RangeCamera(cfg.camera, np.random.default_rng([self.seed, 1]))
         self.reset()
@@ -177,9 +181,10 @@ class SimCell:
         if getattr(self, "_closed", True):
             return
         self._closed = True
-        for cid in (self.client, self._ik_client):
-            if p.isConnected(cid):
-                p.disconnect(cid)
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+        if hasattr(self, "kinematics"):
+            self.kinematics.close()
         shutil.rmtree(self._tmpdir, ignore_errors=True)
 
     def __enter__(self) -> SimCell:
@@ -198,6 +203,7 @@ class SimCell:
         """Arm to the rest pose, hand open (both teleported and held there), objects removed,
         trajectory cancelled. Sim time keeps running."""
         self._follower = None
+        self._zone_last_step[:] = -(10**9)
         self.remove_objects()
         self.set_arm_configuration(self.config.arm.rest_pose)
         self.set_joint_configuration(HAND_JOINT_NAMES, hand_vector(OPEN_HAND))
@@ -229,6 +235,9 @@ class SimCell:
             self._step_hand_ramp()
             p.stepSimulation(physicsClientId=self.client)
             self._step_count += 1
+            if self.config.tactile.hold_time > 0:  # track every step, also between reads
+                _, touching = self._contact_zones()
+                self._zone_last_step[touching] = self._step_count
 
     # ------------------------------------------------------------------ joints
     def validate_joint_command(self, names: Sequence[str], positions: Sequence[float],
@@ -404,7 +413,6 @@ class SimCell:
         for name, q in zip(names, positions):
             j = self._joint_index[name]
             p.resetJointState(self.robot, j, float(q), 0.0, physicsClientId=self.client)
-            p.resetJointState(self._ik_robot, j, float(q), 0.0, physicsClientId=self._ik_client)
         self._apply_targets(list(names), positions, None, None, None, teleport=True)
 
     def set_arm_configuration(self, q: Sequence[float]) -> None:
@@ -437,75 +445,9 @@ class SimCell:
 
     def forward_kinematics(self, q: Sequence[float],
                            link: str = PALM_FRAME) -> tuple[np.ndarray, np.ndarray]:
-        """Pose of `link` for arm configuration `q`, computed on the kinematic copy (the
-        simulated robot is not touched)."""
-        ik = self._ik_client
-        for j, qj in zip(self._indices[:7], q):
-            p.resetJointState(self._ik_robot, int(j), float(qj), physicsClientId=ik)
-        s = p.getLinkState(self._ik_robot, self._link_index[link], computeForwardKinematics=1,
-                           physicsClientId=ik)
-        return np.array(s[4]), np.array(s[5])
-
-    def _ik_arrays(self):
-        if not hasattr(self, "_ik_cache"):
-            lims = dict(zip(self._indices.tolist(),
-                            (self.joint_limits[n] for n in self.joint_names)))
-            lower = [lims[j].lower for j in self._movable]
-            upper = [lims[j].upper for j in self._movable]
-            rest_full = dict(zip(self._indices[:7].tolist(), self.config.arm.rest_pose))
-            dof_pos = {j: k for k, j in enumerate(self._movable)}
-            self._ik_cache = dict(
-                lower=lower, upper=upper, ranges=[u - lo for lo, u in zip(lower, upper)],
-                rest=[rest_full.get(j, 0.0) for j in self._movable],
-                arm_dofs=[dof_pos[int(j)] for j in self._indices[:7]],
-                arm_lo=np.array([lims[int(j)].lower for j in self._indices[:7]]),
-                arm_hi=np.array([lims[int(j)].upper for j in self._indices[:7]]),
-            )
-        return self._ik_cache
-
-    def _ik_errors(self, q, tp, to):
-        pos, orn = self.forward_kinematics(q)
-        perr = tp - pos
-        oerr = np.zeros(3) if to is None else rotation_error(to, orn)
-        return pos, orn, perr, oerr
-
-    def _dls_refine(self, q, tp, to, iters: int, ptol: float, otol: float) -> np.ndarray:
-        """Damped least squares on PyBullet's Jacobian with clamped limits and a null-space
-        pull to the rest pose (PyBullet's own IK ignores limits or stops millimetres short)."""
-        a = self._ik_arrays()
-        dofs = a["arm_dofs"]
-        rest = np.asarray(self.config.arm.rest_pose)
-        zeros = [0.0] * len(self._movable)
-        full = [0.0] * len(self._movable)
-        w_rot = 0.3  # [m/rad] weight of orientation vs position error
-        for _ in range(iters):
-            _, _, perr, oerr = self._ik_errors(q, tp, to)
-            if np.linalg.norm(perr) < ptol and np.linalg.norm(oerr) < otol:
-                break
-            for k, d in enumerate(dofs):
-                full[d] = float(q[k])
-            jl, ja = p.calculateJacobian(self._ik_robot, self._palm_link, [0, 0, 0], full,
-                                         zeros, zeros, physicsClientId=self._ik_client)
-            jac = np.asarray(jl)[:, dofs]
-            err = perr
-            if to is not None:
-                jac = np.vstack([jac, w_rot * np.asarray(ja)[:, dofs]])
-                err = np.concatenate([perr, w_rot * oerr])
-            # Joints pinned at a limit and pushed outwards leave the active set.
-            free = ~(((q <= a["arm_lo"] + 1e-6) & (jac.T @ err < 0))
-                     | ((q >= a["arm_hi"] - 1e-6) & (jac.T @ err > 0)))
-            jf = jac[:, free]
-            lam2 = 1e-4 + 0.05 * float(err @ err)
-            dq = np.zeros(7)
-            inv = np.linalg.solve(jf @ jf.T + lam2 * np.eye(jf.shape[0]), np.eye(jf.shape[0]))
-            dq[free] = jf.T @ (inv @ err)
-            null = np.eye(int(free.sum())) - jf.T @ inv @ jf
-            dq[free] += 0.05 * (null @ (rest - q)[free])
-            step = np.linalg.norm(dq)
-            if step > 0.3:
-                dq *= 0.3 / step
-            q = np.clip(q + dq, a["arm_lo"], a["arm_hi"])
-        return q
+        """Pose of `link` for arm configuration `q`, computed on the kinematic model
+        (`self.kinematics`; the simulated robot is not touched)."""
+        return self.kinematics.forward_kinematics(q, link)
 
     def inverse_kinematics(self, target_position: Sequence[float],
                            target_orientation: Sequence[float] | None = None,
@@ -513,55 +455,34 @@ class SimCell:
                            restarts: int = 6, position_tolerance: float = 1e-3,
                            orientation_tolerance: float = 0.01) -> np.ndarray:
         """7 arm angles [rad] placing palm_center at `target_position` [m] (and, if given,
-        `target_orientation` xyzw), within the joint limits.
-
-        PyBullet's null-space IK (limits, pull to the rest pose) first; if that misses the
-        tolerances [m, rad], damped-least-squares refinement, restarted from the rest pose
-        and from random poses. Returns the best solution found; check it with
-        `forward_kinematics` (or `ik_error`) where reaching matters (unreachable targets)."""
-        tp = np.asarray(target_position, float).reshape(3)
-        to = None if target_orientation is None else np.asarray(target_orientation, float)
-        a = self._ik_arrays()
-        seeds = [np.asarray(seed_configuration, float) if seed_configuration is not None
-                 else self.joint_state().positions[:7], np.asarray(self.config.arm.rest_pose)]
-        best, best_cost = None, math.inf
-        kwargs = dict(lowerLimits=a["lower"], upperLimits=a["upper"], jointRanges=a["ranges"],
-                      restPoses=a["rest"], maxNumIterations=50, residualThreshold=1e-5,
-                      physicsClientId=self._ik_client)
-        for attempt in range(2 + restarts):
-            q = seeds[attempt] if attempt < 2 else self._ik_rng.uniform(a["arm_lo"] * 0.8,
-                                                                        a["arm_hi"] * 0.8)
-            q = np.clip(q, a["arm_lo"], a["arm_hi"])
-            self.forward_kinematics(q)
-            args = (self._ik_robot, self._palm_link, tp.tolist())
-            if to is not None:
-                args += (to.tolist(),)
-            sol = p.calculateInverseKinematics(*args, **kwargs)
-            q = np.clip(np.array([sol[k] for k in a["arm_dofs"]]), a["arm_lo"], a["arm_hi"])
-            q = self._dls_refine(q, tp, to, 60, position_tolerance, orientation_tolerance)
-            _, _, perr, oerr = self._ik_errors(q, tp, to)
-            pe, oe = float(np.linalg.norm(perr)), float(np.linalg.norm(oerr))
-            cost = pe + 0.3 * oe
-            if cost < best_cost:
-                best, best_cost = q, cost
-            if pe < position_tolerance and oe < orientation_tolerance:
-                break
-        return best
+        `target_orientation` xyzw), within the joint limits; seeded by the current arm pose
+        unless `seed_configuration` is given. See `ArmKinematics.solve` (the one IK of the
+        project); check the result with `ik_error` where reaching matters."""
+        seed = (self.joint_state().positions[:7] if seed_configuration is None
+                else seed_configuration)
+        return self.kinematics.solve(target_position, target_orientation, seed, restarts,
+                                     position_tolerance, orientation_tolerance).positions
 
     def ik_error(self, q: Sequence[float], target_position: Sequence[float],
                  target_orientation: Sequence[float] | None = None) -> tuple[float, float]:
         """(position error [m], orientation error [rad]) of palm_center for arm pose q."""
-        pos, orn = self.forward_kinematics(q)
-        pe = float(np.linalg.norm(np.asarray(target_position, float) - pos))
-        oe = 0.0 if target_orientation is None else quaternion_angle(orn, target_orientation)
-        return pe, oe
+        return self.kinematics.pose_error(q, target_position, target_orientation)
 
     # ------------------------------------------------------------------ sensing
     def tactile(self) -> TactileReading:
         """16 tactile zones from the last step's contact points: contact = some point with
-        normal force > tactile.min_normal_force; force = summed normal force [N]. Objects
-        always count; table/floor too when tactile.include_environment (a real skin feels the
-        table)."""
+        normal force > tactile.min_normal_force, or such a contact within the last
+        tactile.hold_time seconds (a skin's relaxation after a tap); force = summed normal
+        force [N] of the last step. Objects always count; table/floor too when
+        tactile.include_environment (a real skin feels the table)."""
+        force, contact = self._contact_zones()
+        hold = self.config.tactile.hold_time
+        if hold > 0:
+            held = (self._step_count - self._zone_last_step) * self.timestep < hold - 1e-9
+            contact = contact | held
+        return TactileReading(TACTILE_ZONES, contact, force)
+
+    def _contact_zones(self) -> tuple[np.ndarray, np.ndarray]:
         force = np.zeros(len(TACTILE_ZONES))
         contact = np.zeros(len(TACTILE_ZONES), dtype=bool)
         env_ok = self.config.tactile.include_environment
@@ -575,7 +496,7 @@ class SimCell:
             force[k] += cp[9]
             if cp[9] > fmin:
                 contact[k] = True
-        return TactileReading(TACTILE_ZONES, contact, force)
+        return force, contact
 
     def render_camera(self, noise: bool = True) -> RangeImage:
         """Render the range camera from its mount (~12.5 ms); stamp = sim time."""

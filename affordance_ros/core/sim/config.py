@@ -34,7 +34,9 @@ class TableConfig:
     center_y: float = 0.0  # [m]
     height: float = 0.75  # [m] height of the top surface above the floor
     thickness: float = 0.04  # [m] table-top slab, on four 5 cm square legs
-    lateral_friction: float = 0.5  # Bullet multiplies pair frictions: 0.5 x 0.9 (object)
+    # Bullet multiplies pair frictions: 0.3 x 0.9 (object) = 0.27, so a hit object slides on
+    # instead of stopping where the palm turned (motion core's swing-hand study).
+    lateral_friction: float = 0.3
     restitution: float = 0.0
 
 
@@ -81,13 +83,15 @@ class HandConfig:
     thumb_tilt: float = 0.35  # [rad] open thumb points this much from +y towards the fingers
     finger_link_mass: float = 0.04  # [kg] per finger link
     joint_effort: float = 1.0  # [N m] per hand joint (design: ~1 N m, POSITION_CONTROL force)
-    max_velocity: float = 1.0  # [rad/s] default closing speed omega (sets the grasp threshold)
+    # [rad/s] default hand setpoint ramp speed when a command gives none (the grasp reflex
+    # streams its own targets ramped at omega and passes a higher cap)
+    max_velocity: float = 1.0
     joint_velocity_limit: float = 6.0  # [rad/s] URDF limit (hardware max)
     position_gain: float = 0.3
     velocity_gain: float = 1.0
     lateral_friction: float = 1.0
     spinning_friction: float = 0.01
-    restitution: float = 0.5  # pair restitution = product, so palm 0.5 x object 0.2 = 0.1
+    restitution: float = 0.5  # pair restitution = product: palm 0.5 x object 1.0 = 0.5
     joint_damping: float = 0.01
 
 
@@ -126,7 +130,9 @@ class ObjectConfig:
     lateral_friction: float = 0.9
     rolling_friction: float = 0.001
     spinning_friction: float = 0.001
-    restitution: float = 0.2
+    # Pair restitution = product: 0.5 with the hand (a rubber palm hitting a wooden box, so a
+    # fast swing knocks the object away), 0 with the table and the floor (no bouncing).
+    restitution: float = 1.0
     cylinder_lying_probability: float = 0.5
     drop_clearance: float = 0.001  # [m] gap above the table at spawn
     moving_speed: float = 0.02  # [m/s] status "moving" above this linear speed
@@ -137,6 +143,9 @@ class ObjectConfig:
 class TactileConfig:
     include_environment: bool = True  # table/floor contacts count as touch, like a real skin
     min_normal_force: float = 0.0  # [N] a zone is "on" if any contact point exceeds this
+    # [s] a zone stays "on" this long after its last contact, like a skin that relaxes after a
+    # tap: a rigid-body bounce lasts one 4 ms step, a real touch sensor sees ~10-20 ms.
+    hold_time: float = 0.02
 
 
 @dataclass(frozen=True)

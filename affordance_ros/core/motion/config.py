@@ -1,0 +1,111 @@
+"""Parameters of the motion core (swing-hand planner + palmar grasp reflex).
+
+`MotionConfig()` holds the defaults; `config/motion_controller.yaml` (ROS 2 params file of the
+`motion_controller` node) repeats them under `motion_controller: ros__parameters:` with the same
+names (a test keeps the two equal). Units: metres, seconds, radians, m/s, rad/s, Hz. Positions
+are in the robot base frame (= the cell's world frame: +x towards the table, +z up).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+NODE_NAME = "motion_controller"
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    # --- timing ---------------------------------------------------------------------------
+    control_rate: float = 240.0  # [Hz] reflex / hand-command tick of the node (sim: 1 step)
+    trajectory_point_rate: float = 60.0  # [Hz] JointTrajectory point spacing of a plan
+    prepare_duration: float = 2.0  # [s] current pose -> swing start pose (0: start there)
+    hold_duration: float = 0.5  # [s] still at the end of the withdraw (outcome settles)
+    min_swing_duration: float = 0.4  # [s] lower bound of the reach / withdraw durations
+    max_swing_duration: float = 4.0  # [s] upper bound (reached as V -> 0)
+    max_speed: float = 0.7  # [m/s] largest accepted swing speed V
+    # --- poses ----------------------------------------------------------------------------
+    rest_pose: tuple[float, float, float, float, float, float, float] = (
+        -0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)  # [rad] arm joints 1..7 (= sim arm rest pose)
+    default_object_position: tuple[float, float, float] = (0.65, 0.0, 0.785)  # [m] centre
+    default_object_half_extent: float = 0.025  # [m] half depth of the object along the approach
+    table_height: float = 0.75  # [m] table top (world z)
+    palm_clearance: float = 0.055  # [m] min palm-centre height above the table top
+    # --- swing-hand geometry (along the approach direction d(alpha)) -----------------------
+    approach_distance: float = 0.175  # [m] palm start -> object's near face
+    overshoot: float = 0.015  # [m] reach ends this far past the object centre
+    grasp_offset: float = 0.015  # [m] object centre this far from the palm centre, fingers' way
+    withdraw_distance: float = 0.15  # [m] carry point: this far back from the object centre...
+    withdraw_lift: float = 0.20  # [m] ...and this high above the reach height
+    withdraw_speed_ratio: float = 1.0  # withdraw peak palm speed = ratio x V
+    ik_position_tolerance: float = 0.005  # [m] plan fails if a waypoint is missed by more
+    ik_orientation_tolerance: float = 0.05  # [rad]
+    # --- palmar grasp reflex -------------------------------------------------------------
+    closing_speed: float = 0.8  # [rad/s] omega: finger joint speed while the reflex closes
+    opening_speed: float = 2.0  # [rad/s] finger speed when the disabled reflex opens the hand
+    trigger_requires_binary: bool = True  # trigger = palm_contact and binary (else palm only)
+    max_lead: float = 0.3  # [rad] closing setpoints lead measured fingers by at most this
+
+    def __post_init__(self):
+        positive = ("control_rate", "trajectory_point_rate", "min_swing_duration",
+                    "max_swing_duration", "max_speed", "closing_speed", "opening_speed",
+                    "max_lead", "ik_position_tolerance", "ik_orientation_tolerance",
+                    "withdraw_speed_ratio")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        non_negative = ("prepare_duration", "hold_duration", "default_object_half_extent",
+                        "palm_clearance", "approach_distance", "withdraw_distance")
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        if self.min_swing_duration > self.max_swing_duration:
+            raise ValueError("min_swing_duration > max_swing_duration")
+        if len(self.rest_pose) != 7 or len(self.default_object_position) != 3:
+            raise ValueError("rest_pose needs 7 values, default_object_position 3")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None) -> MotionConfig:
+        """Build from a flat mapping (e.g. the node's parameters); unknown keys raise."""
+        values = dict(values or {})
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(fields))
+        if unknown:
+            raise ValueError(f"unknown motion parameters: {unknown}")
+        kwargs = {}
+        for name, value in values.items():
+            default = getattr(cls, name, None)
+            if isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise ValueError(f"{name}: expected true/false, got {value!r}")
+            elif isinstance(default, tuple):
+                if len(value) != len(default):
+                    raise ValueError(f"{name}: expected {len(default)} values, got {len(value)}")
+                value = tuple(float(v) for v in value)
+            elif isinstance(value, bool):
+                raise ValueError(f"{name}: expected a number, got {value!r}")
+            else:
+                value = float(value)
+            kwargs[name] = value
+        return cls(**kwargs)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> MotionConfig:
+        """Load a ROS 2 params file (`<node>: ros__parameters: {...}`) or a flat mapping."""
+        import yaml
+
+        with open(path, encoding="utf-8") as stream:
+            data = yaml.safe_load(stream) or {}
+        if node_name in data:
+            data = data[node_name].get("ros__parameters", {})
+        return cls.from_dict(data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat mapping of plain values (tuples -> lists), as the node declares them."""
+        out = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}

@@ -1,0 +1,192 @@
+"""RangeFeatureExtractor: the whole per-frame pipeline (paper Sec. II-B-2, Algorithm 1).
+
+    depth + confidence (+ intrinsics, optional camera pose)
+      1 confidence mask -> 2 ROI box + table-plane removal -> 3 connected components
+      -> per object (on its bounding-box crop): 4 erosion -> 5 median + Gaussian filter
+      -> 6 points + normals -> 7 k-means of normals, cluster merging, neighbour pruning
+      -> 8 surface statistics -> 9 centre and feature vector
+
+The per-frame path uses numpy and OpenCV only (cv2.kmeans with a fixed seed; no
+scikit-learn). Camera pose given: ROI and table height in the world frame; otherwise a
+camera-frame ROI box and a RANSAC-fitted table plane.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+from affordance_ros.core.perception import stages as st
+from affordance_ros.core.perception.config import RangeFeaturesConfig
+from affordance_ros.core.perception.features import (
+    ObjectFeatures,
+    PerceptionInputError,
+    PerceptionResult,
+    feature_vector,
+    order_surfaces,
+)
+
+
+class RangeFeatureExtractor:
+    """Stateless apart from caches of ray grids and pose maps (safe to reuse across frames;
+    not thread-safe). Constructing one sets OpenCV's thread count process-wide unless
+    config.opencv_threads == 0; each k-means call re-seeds OpenCV's RNG (cv2.setRNGSeed)."""
+
+    def __init__(self, config: RangeFeaturesConfig | None = None):
+        self.config = config or RangeFeaturesConfig()
+        if self.config.opencv_threads > 0:  # process-wide (see RangeFeaturesConfig)
+            cv2.setNumThreads(self.config.opencv_threads)
+        self._ray_key = None
+        self._rays: tuple[np.ndarray, np.ndarray] | None = None
+        self._pose_key = None
+        self._maps = None
+
+    # ------------------------------------------------------------------ caches
+    def _ray_grid(self, shape, pinhole: st.Pinhole):
+        key = (shape, pinhole)
+        if key != self._ray_key:
+            self._rays = st.ray_grid(shape, pinhole)
+            self._ray_key = key
+            self._pose_key = None
+        return self._rays
+
+    def _transform_maps(self, rotation: np.ndarray):
+        key = rotation.tobytes()
+        if key != self._pose_key:
+            xn, yn = self._rays
+            self._maps = st.transform_maps(xn, yn, rotation)
+            self._pose_key = key
+        return self._maps
+
+    # ------------------------------------------------------------------ pipeline
+    def process(self, depth, confidence, intrinsics, camera_pose=None) -> PerceptionResult:
+        """One frame -> PerceptionResult (objects largest first).
+
+        depth: (H, W) z-depth [m], NaN = invalid; confidence: (H, W) in [0, 1]; intrinsics:
+        fx, fy, cx, cy [px] (object attributes, a 4-sequence or 3x3 K); camera_pose: optional
+        pose of the optical frame in the world/table frame, (position, quaternion xyzw) or
+        4x4 world <- optical. Raises PerceptionInputError on unusable input."""
+        cfg = self.config
+        depth, conf = st.validate_frame(depth, confidence)
+        pinhole = st.as_pinhole(intrinsics)
+        size = (getattr(intrinsics, "height", None), getattr(intrinsics, "width", None))
+        if None not in size and tuple(int(v) for v in size) != depth.shape:
+            raise PerceptionInputError(
+                f"image is {depth.shape[1]}x{depth.shape[0]} but the intrinsics are for "
+                f"{size[1]}x{size[0]}")
+        xn, yn = self._ray_grid(depth.shape, pinhole)
+        valid = st.confidence_mask(depth, conf, cfg.confidence_threshold)
+        if not valid.any():
+            raise PerceptionInputError(
+                f"no pixel has finite depth and confidence >= {cfg.confidence_threshold}")
+
+        # ROI and table classification on a median-filtered copy (the table's noise drops
+        # ~4x, so a tight tolerance removes it without eating the objects' lower parts).
+        zc = st.classification_depth(depth, valid, cfg.table_median_size,
+                                     cfg.table_median_max_change)
+        if camera_pose is not None:
+            rot, trans = st.as_pose(camera_pose)
+            pts_t = st.transform_depth(zc, self._transform_maps(rot), trans)
+            in_roi = valid & st.roi_mask(pts_t, cfg.roi_world_min, cfg.roi_world_max)
+            table_h = cfg.table_height
+            above = st.above_table_mask(pts_t[..., 2], table_h, cfg.table_tolerance)
+        else:
+            pts_c = st.back_project(zc, xn, yn)
+            in_roi = valid & st.roi_mask(pts_c, cfg.roi_camera_min, cfg.roi_camera_max)
+            if in_roi.sum() < 3:
+                return self._empty(depth, valid, in_roi)
+            n, d, _ = st.fit_plane_ransac(pts_c[in_roi], cfg.table_tolerance,
+                                          cfg.plane_fit_iterations, cfg.plane_fit_samples,
+                                          cfg.seed)
+            rot, trans = st.plane_frame(n, d)
+            table_h = 0.0
+            with np.errstate(invalid="ignore"):
+                height = pts_c @ n.astype(np.float32) + np.float32(d)
+                above = st.above_table_mask(height, 0.0, cfg.table_tolerance)
+                in_roi &= height <= cfg.roi_camera_max_height
+        obj_mask = in_roi & above
+        if cfg.depth_jump_threshold > 0:
+            obj_mask &= ~st.depth_jump_mask(zc, cfg.depth_jump_threshold)
+        table_mask = in_roi & ~above
+
+        labels, stats = st.label_components(obj_mask, cfg.min_object_pixels, cfg.connectivity)
+        found = []
+        for i, row in enumerate(stats):
+            obj = self._process_object(i + 1, labels, row, depth, xn, yn, pinhole, rot, trans,
+                                       table_h, camera_pose is not None)
+            if obj is not None:
+                found.append(obj)
+        # largest first by the reported pixel count (after erosion; stable on ties)
+        found.sort(key=lambda item: -item[0].pixel_count)
+        out_labels = np.zeros(depth.shape, np.int32)
+        surf_labels = np.zeros(depth.shape, np.int32)
+        objects: list[ObjectFeatures] = []
+        for k, (obj, ys, xs, m0, s_img) in enumerate(found, start=1):
+            out_labels[ys, xs][m0] = k
+            surf_labels[ys, xs][s_img > 0] = s_img[s_img > 0]
+            objects.append(dataclasses.replace(obj, id=k))
+        return PerceptionResult(objects, out_labels, surf_labels, depth, in_roi, table_mask)
+
+    def _empty(self, depth, valid, in_roi) -> PerceptionResult:
+        z = np.zeros(depth.shape, np.int32)
+        return PerceptionResult([], z, z.copy(), depth, in_roi, np.zeros(depth.shape, bool))
+
+    def _process_object(self, label, labels, row, depth, xn, yn, pinhole, rot, trans,
+                        table_h, world_frame):
+        """Stages 4-9 on one component's bounding-box crop -> (ObjectFeatures with id 0, crop
+        rows, crop columns, component mask, surface label crop), or None when no surface is
+        left after erosion and pruning (slivers along depth edges, noise)."""
+        cfg = self.config
+        x0, y0, bw, bh = (int(v) for v in row[:4])
+        pad = cfg.median_kernel_size // 2 + cfg.gaussian_kernel_size // 2 + cfg.normal_step
+        hh, ww = depth.shape
+        ys = slice(max(0, y0 - pad), min(hh, y0 + bh + pad))
+        xs = slice(max(0, x0 - pad), min(ww, x0 + bw + pad))
+        m0 = labels[ys, xs] == label
+        me = st.erode_mask(m0, cfg.erosion_kernel_size, cfg.erosion_iterations).astype(bool)
+        n_px = int(me.sum())
+        z = st.smooth_depth(depth[ys, xs], m0, cfg.median_kernel_size,
+                            cfg.gaussian_kernel_size, cfg.gaussian_sigma)
+        pts = st.back_project(z, xn[ys, xs], yn[ys, xs])
+        nrm = st.point_normals(pts, cfg.normal_step)
+        me &= np.isfinite(nrm[..., 0])
+        nv = nrm[me]
+        # fewer clusters for small objects, so that k-means does not cut them into pieces
+        # that the neighbour rule and the size threshold then remove
+        k = max(1, min(cfg.n_clusters, len(nv) // cfg.kmeans_min_cluster_pixels))
+        lab = st.cluster_normals(nv, k, cfg.kmeans_attempts, cfg.kmeans_max_iterations,
+                                 cfg.kmeans_epsilon, cfg.seed, cfg.kmeans_max_samples)
+        lab = st.merge_clusters(nv, lab, cfg.merge_angle_deg)
+        simg = np.zeros(me.shape, np.int32)
+        simg[me] = lab + 1
+        simg = st.prune_surface_pixels(simg, cfg.min_same_surface_neighbours)
+        simg = st.absorb_thin_surfaces(simg, nrm, cfg.min_surface_core_fraction)
+
+        surfaces = []
+        for s in range(1, int(simg.max()) + 1):
+            sm = simg == s
+            if sm.sum() < cfg.min_surface_pixels:
+                continue
+            surfaces.append((st.surface_statistics(pts[sm], nrm[sm], pinhole,
+                                                   cfg.extent_padding_px,
+                                                   cfg.normal_inlier_angle_deg), s))
+        if not surfaces:  # nothing left after erosion and pruning: a sliver or noise
+            return None
+        ordered = order_surfaces([sf for sf, _ in surfaces])
+        rank = {id(sf): r + 1 for r, sf in enumerate(ordered)}
+        remap = np.zeros(int(simg.max()) + 1, np.int32)
+        for sf, s in surfaces:
+            remap[s] = rank.get(id(sf), 0)
+
+        centre, centre_t = st.object_centre(pts[m0], rot, trans, table_h, cfg.centre_method,
+                                            cfg.top_band, cfg.far_edge_padding_px, pinhole.fy,
+                                            cfg.support_margin, cfg.support_fraction)
+        world = centre_t if world_frame else None
+
+        obj = ObjectFeatures(
+            id=0, visibility=1.0, position=centre, pixel_count=n_px, surfaces=ordered,
+            features=feature_vector(centre, ordered), position_world=world,
+            bbox=(x0, y0, bw, bh))
+        return obj, ys, xs, m0, remap[simg]

@@ -1,0 +1,338 @@
+"""motion_controller: swing-hand (minimum-jerk reach and pull-back) + the palmar grasp reflex,
+as the action server ~/execute_behavior (affordance_interfaces/ExecuteBehavior).
+
+Per goal: plan with core.motion.plan_swing_hand from the current arm configuration, send the
+plan as one JointTrajectory on /arm_controller/joint_trajectory, then run the GraspReflex on
+every /tactile/signal sample and stream its hand targets on /hand_controller/commands. The
+palm's Cartesian velocity (from /joint_states through the arm's Jacobian) and the reflex state
+go out on /hand/state; life-cycle events on /behaviors/events. With use_sim_time the node runs
+on the bridge's /clock.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from affordance_interfaces.action import ExecuteBehavior
+from affordance_interfaces.msg import BehaviorEvent, HandState, TouchSignal
+from affordance_ros.core.hand_model import ARM_JOINT_NAMES, HAND_JOINT_NAMES
+from affordance_ros.core.motion import (
+    ArmKinematics,
+    GraspReflex,
+    MotionConfig,
+    PlanningError,
+    plan_swing_hand,
+)
+from affordance_ros.core.sim.config import SimCellConfig
+from affordance_ros.core.tactile import TouchSample, TouchState
+from affordance_ros.nodes.common import (
+    declare_config,
+    run_node,
+    sec_to_stamp,
+    stamp_to_sec,
+    stream_qos,
+)
+
+SWING_HAND = "swing_hand"
+
+
+class Execution:
+    """The goal in flight: its plan, its reflex and its clock."""
+
+    def __init__(self, execution_id: int, plan, reflex: GraspReflex, start: float, handle):
+        self.id = execution_id
+        self.plan = plan
+        self.reflex = reflex
+        self.start = start
+        self.handle = handle
+        self.phase = None
+        self.last_touch = TouchState.OFF
+        self.done = Future()  # resolved with the action result by MotionController.finish
+
+    def rel(self, t: float) -> float:
+        return t - self.start
+
+
+class MotionController(Node):
+    def __init__(self):
+        super().__init__("motion_controller")
+        self.config = declare_config(self, MotionConfig)
+        p = self.declare_parameter
+        urdf_file = p("urdf_file", "").value  # "" = the simulated cell's generated URDF
+        self.feedback_rate = float(p("feedback_rate", 20.0).value)
+        self.base_frame = p("base_frame", "base_link").value
+        self.joint_state_timeout = float(p("joint_state_timeout", 10.0).value)  # [s wall]
+        self.start_lead = float(p("start_lead", 0.1).value)  # [s] trajectory stamp - now
+        self.kinematics = (ArmKinematics(urdf_file) if urdf_file
+                           else ArmKinematics.from_sim_config(SimCellConfig()))
+
+        # Callbacks all run on one executor thread; the lock guards the execution hand-over
+        # against a future multi-threaded executor.
+        self.lock = threading.Lock()
+        self._steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.execution: Execution | None = None
+        self.next_id = 1
+        self.q_arm = self.q_hand = None  # latest measured joints
+        self.palm_velocity = np.zeros(3)
+        self._arm_index = self._hand_index = None
+        self._names_seen: list[str] = []
+
+        qos = stream_qos(100)
+        self.traj_pub = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory",
+                                              stream_qos(10))
+        self.hand_pub = self.create_publisher(Float64MultiArray, "/hand_controller/commands",
+                                              qos)
+        self.state_pub = self.create_publisher(HandState, "/hand/state", qos)
+        self.event_pub = self.create_publisher(BehaviorEvent, "/behaviors/events",
+                                               stream_qos(100))
+        self.create_subscription(JointState, "/joint_states", self.on_joint_states, qos)
+        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, qos)
+        self.action_server = ActionServer(
+            self, ExecuteBehavior, "~/execute_behavior", execute_callback=self.execute,
+            goal_callback=self.on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self.create_timer(1.0 / self.feedback_rate, self.on_tick)  # ROS clock (sim time)
+        self.get_logger().info(
+            f"swing_hand ready: omega {self.config.closing_speed} rad/s, "
+            f"V <= {self.config.max_speed} m/s")
+
+    # ------------------------------------------------------------------ sensing
+    def on_joint_states(self, msg: JointState) -> None:
+        if list(msg.name) != self._names_seen and not self._index_joints(list(msg.name)):
+            return
+        pos = np.asarray(msg.position, float)
+        vel = np.asarray(msg.velocity, float) if len(msg.velocity) == len(pos) else None
+        if pos.size != len(self._names_seen):
+            return
+        self.q_arm, self.q_hand = pos[self._arm_index], pos[self._hand_index]
+        if vel is not None:
+            self.palm_velocity = self.kinematics.tip_velocity(self.q_arm, vel[self._arm_index])
+        self.publish_hand_state(msg.header.stamp)
+
+    def _index_joints(self, names: list[str]) -> bool:
+        missing = [n for n in (*ARM_JOINT_NAMES, *HAND_JOINT_NAMES) if n not in names]
+        if missing:
+            self.get_logger().error(f"/joint_states lacks joints {missing}",
+                                    throttle_duration_sec=5.0)
+            return False
+        self._names_seen = names
+        self._arm_index = [names.index(n) for n in ARM_JOINT_NAMES]
+        self._hand_index = [names.index(n) for n in HAND_JOINT_NAMES]
+        return True
+
+    def on_touch(self, msg: TouchSignal) -> None:
+        t = stamp_to_sec(msg.header.stamp)
+        with self.lock:
+            ex = self.execution
+            if ex is None:
+                return
+            sample = TouchSample(t, msg.raw, msg.convolved, msg.binary,
+                                 TouchState(msg.touch_state), msg.segment_duration,
+                                 msg.palm_contact)
+            was_enabled = ex.reflex.enabled
+            targets = ex.reflex.update(t, sample, self.q_hand)
+            ex.last_touch = TouchState(msg.touch_state)
+        self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
+        if was_enabled and not ex.reflex.enabled:
+            self.publish_event(ex, BehaviorEvent.REFLEX_DISABLED, "reflex disabled")
+
+    def publish_hand_state(self, stamp) -> None:
+        ex = self.execution
+        msg = HandState(speed=float(np.linalg.norm(self.palm_velocity)))
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.base_frame
+        msg.velocity.x, msg.velocity.y, msg.velocity.z = (float(v) for v in self.palm_velocity)
+        if ex is not None:
+            t = ex.rel(stamp_to_sec(stamp))
+            status = ex.reflex.status()
+            msg.direction = int(ex.plan.direction_at(t))
+            msg.reflex_enabled, msg.reflex_triggered = status.enabled, status.triggered
+            msg.closure = float(status.closure)
+            msg.behavior, msg.execution_id = ex.plan.behavior, ex.id
+        self.state_pub.publish(msg)
+
+    # ------------------------------------------------------------------ action
+    def on_goal(self, goal) -> GoalResponse:
+        # Accept everything: a bad goal gets a failed *result* with the reason (more useful
+        # to a caller than a bare rejection).
+        return GoalResponse.ACCEPT
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    async def execute(self, handle):
+        """Validate and plan, start the execution, then await its end: `on_tick` (a timer on
+        the ROS clock) gives feedback and finishes it. A coroutine, so the single-threaded
+        executor keeps serving the 240 Hz sensor callbacks meanwhile."""
+        goal = handle.request
+        result = ExecuteBehavior.Result(execution_id=goal.execution_id or 0)
+
+        def fail(reason: str):
+            self.get_logger().error(f"execute_behavior '{goal.behavior}' failed: {reason}")
+            handle.abort()
+            result.success, result.summary = False, reason
+            return result
+
+        if goal.behavior != SWING_HAND:
+            return fail(f"unknown behaviour '{goal.behavior}' (known: {SWING_HAND})")
+        params = list(goal.parameters)
+        if len(params) not in (1, 2):
+            return fail(f"{SWING_HAND} takes parameters [V (m/s), alpha (rad)], got "
+                        f"{len(params)} values")
+        speed, alpha = params[0], (params[1] if len(params) == 2 else 0.0)
+        if not all(math.isfinite(v) for v in (speed, alpha, goal.reflex_disable_time)):
+            return fail("parameters must be finite")
+        if goal.disable_reflex and goal.reflex_disable_time < 0:
+            return fail(f"reflex_disable_time must be >= 0, got {goal.reflex_disable_time}")
+        disable_time = goal.reflex_disable_time if goal.disable_reflex else -1.0
+        if not await self.wait_for_joint_states():
+            return fail(f"no /joint_states within {self.joint_state_timeout:.0f} s")
+        if self.execution is not None:
+            return fail("another behaviour is executing")
+        try:
+            plan = plan_swing_hand(self.kinematics, speed, alpha, goal.hand_clenched,
+                                   disable_time, self.config, start_configuration=self.q_arm)
+        except PlanningError as exc:
+            return fail(str(exc))
+
+        execution_id = goal.execution_id or self.next_id
+        self.next_id = max(self.next_id, execution_id) + 1
+        # Planning blocked this executor (IK, ~0.1-0.2 s): let the queued /clock messages in,
+        # then start a little in the future so the bridge and this node share the start time.
+        await self.sleep_wall(0.02)
+        start = self.now() + self.start_lead
+        reflex = GraspReflex(self.config)
+        reflex.reset(goal.hand_clenched, disable_time, start_time=start)
+        ex = Execution(execution_id, plan, reflex, start, handle)
+        with self.lock:
+            self.execution = ex
+        self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in reflex.targets]))
+        self.traj_pub.publish(self.trajectory_msg(plan, start))
+        self.publish_event(ex, BehaviorEvent.STARTED, plan.summary())
+        self.get_logger().info(f"execution {execution_id}: {plan.summary()}")
+        return await ex.done
+
+    def on_tick(self) -> None:
+        """Feedback, phase events, cancel and completion of the execution in flight."""
+        ex = self.execution
+        if ex is None:
+            return
+        handle, plan = ex.handle, ex.plan
+        t = ex.rel(self.now())
+        if handle.is_cancel_requested or not handle.is_active:
+            self.finish(ex, "canceled")
+            return
+        phase = plan.phase_at(min(t, plan.duration)).name
+        if phase != ex.phase:
+            ex.phase = phase
+            self.publish_event(ex, BehaviorEvent.PHASE_CHANGED, phase)
+        status = ex.reflex.status()
+        handle.publish_feedback(ExecuteBehavior.Feedback(
+            phase=phase, progress=float(plan.progress(t)),
+            hand_speed=float(np.linalg.norm(self.palm_velocity)),
+            touch_state=int(ex.last_touch), reflex_enabled=status.enabled,
+            reflex_triggered=status.triggered))
+        if t >= plan.duration:
+            self.finish(ex, "done")
+
+    def finish(self, ex: Execution, outcome: str) -> None:
+        with self.lock:
+            self.execution = None
+        result = ExecuteBehavior.Result(execution_id=ex.id,
+                                        duration=float(ex.rel(self.now())),
+                                        final_touch_state=int(ex.last_touch))
+        if outcome == "canceled":
+            self.hold_arm()
+            if ex.handle.is_active:
+                ex.handle.canceled()
+            result.success, result.summary = False, f"canceled in phase {ex.phase}"
+            self.publish_event(ex, BehaviorEvent.CANCELED, ex.phase, detail=result.summary)
+        else:
+            ex.handle.succeed()
+            status = ex.reflex.status()
+            result.success = True
+            result.summary = (f"{SWING_HAND} done in {result.duration:.2f} s: final touch "
+                              f"{TouchState(result.final_touch_state).name}, reflex "
+                              f"{'triggered' if status.triggered else 'not triggered'}"
+                              f"{', disabled' if not status.enabled else ''}")
+            self.publish_event(ex, BehaviorEvent.SUCCEEDED, "done", detail=result.summary)
+        self.get_logger().info(f"execution {ex.id}: {result.summary}")
+        ex.done.set_result(result)
+
+    async def wait_for_joint_states(self) -> bool:
+        deadline = time.monotonic() + self.joint_state_timeout
+        while self.q_arm is None:
+            if time.monotonic() > deadline:
+                return False
+            await self.sleep_wall(0.05)
+        return True
+
+    async def sleep_wall(self, seconds: float) -> None:
+        """Await `seconds` of wall time without blocking the executor (works without /clock)."""
+        future = Future()
+
+        def wake():
+            timer.cancel()
+            self.destroy_timer(timer)
+            future.set_result(None)
+
+        timer = self.create_timer(seconds, wake, clock=self._steady_clock)
+        await future
+
+    # ------------------------------------------------------------------ commands
+    def trajectory_msg(self, plan, start: float) -> JointTrajectory:
+        msg = JointTrajectory(joint_names=list(plan.joint_names))
+        msg.header.stamp = sec_to_stamp(start)
+        for pt in plan.trajectory_points():
+            point = JointTrajectoryPoint(positions=[float(v) for v in pt["positions"]],
+                                         velocities=[float(v) for v in pt["velocities"]])
+            point.time_from_start = _duration(pt["time_from_start"])
+            msg.points.append(point)
+        return msg
+
+    def hold_arm(self) -> None:
+        """Stop where the arm is (a one-point trajectory to the measured configuration)."""
+        if self.q_arm is None:
+            return
+        msg = JointTrajectory(joint_names=list(ARM_JOINT_NAMES))
+        point = JointTrajectoryPoint(positions=[float(v) for v in self.q_arm])
+        point.time_from_start = _duration(0.05)
+        msg.points = [point]
+        self.traj_pub.publish(msg)
+
+    def publish_event(self, ex: Execution, event: int, phase: str,
+                      detail: str = "") -> None:
+        msg = BehaviorEvent(execution_id=ex.id, behavior=ex.plan.behavior, event=event,
+                            phase=phase, detail=detail,
+                            parameters=[float(ex.plan.speed), float(ex.plan.alpha)],
+                            hand_clenched=bool(ex.plan.hand_clenched))
+        msg.header.stamp = sec_to_stamp(self.now())
+        self.event_pub.publish(msg)
+
+    def close(self) -> None:
+        self.kinematics.close()
+
+
+def _duration(seconds: float) -> Duration:
+    t = sec_to_stamp(seconds)
+    return Duration(sec=t.sec, nanosec=t.nanosec)
+
+
+def main(args=None) -> int:
+    return run_node(MotionController, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
