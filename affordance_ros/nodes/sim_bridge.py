@@ -294,8 +294,15 @@ def spin_lockstep(node: SimBridge) -> None:
     """Callbacks on a daemon executor thread, the physics loop on this one."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    threading.Thread(target=_spin_callbacks, args=(executor,), daemon=True).start()
-    node.run()
+    spinner = threading.Thread(target=_spin_callbacks, args=(executor,), daemon=True)
+    spinner.start()
+    try:
+        node.run()
+    finally:
+        # The node is destroyed next: the executor thread must be out of its wait set first
+        # (destroying a node a wait set still holds aborts the process).
+        executor.shutdown(timeout_sec=5.0)
+        spinner.join(timeout=5.0)
 
 
 def main(args=None) -> int:
