@@ -283,26 +283,35 @@ def object_state_msg(state) -> ObjectState:
     return msg
 
 
-def _spin_callbacks(executor) -> None:
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-
-
 def spin_lockstep(node: SimBridge) -> None:
-    """Callbacks on a daemon executor thread, the physics loop on this one."""
+    """Callbacks on an executor thread, the physics loop on this one.
+
+    Shutdown order matters: the executor thread must have left its wait set before the
+    executor is shut down and the node destroyed (otherwise rclpy can abort or segfault,
+    cf. ros2/rclpy#968), so it spins in short slices until told to stop and is joined first."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=_spin_callbacks, args=(executor,), daemon=True)
+    stop = threading.Event()
+
+    def spin_callbacks() -> None:
+        while not stop.is_set() and rclpy.ok(context=node.context):
+            try:
+                executor.spin_once(timeout_sec=0.1)  # waits in the middleware, GIL released
+            except ExternalShutdownException:
+                break
+            except Exception:
+                if not rclpy.ok(context=node.context):
+                    break  # SIGINT shut the context down between the check and the wait
+                raise
+
+    spinner = threading.Thread(target=spin_callbacks, daemon=True)
     spinner.start()
     try:
         node.run()
     finally:
-        # The node is destroyed next: the executor thread must be out of its wait set first
-        # (destroying a node a wait set still holds aborts the process).
-        executor.shutdown(timeout_sec=5.0)
+        stop.set()
         spinner.join(timeout=5.0)
+        executor.shutdown(timeout_sec=1.0)
 
 
 def main(args=None) -> int:
