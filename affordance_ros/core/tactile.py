@@ -23,9 +23,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from affordance_ros.core.hand_model import TACTILE_ZONES
-
-PALM_ZONE = "palm"
+from affordance_ros.core.hand_model import NUM_TACTILE_ZONES, PALM_ZONE
 
 
 class TouchState(IntEnum):
@@ -48,7 +46,7 @@ class TactileConfig:
     normalize_window: bool = True
     threshold: float = 0.02  # on convolved
     onf_duration: float = 0.15  # [s] an active segment shorter than this is ONF
-    num_zones: int = len(TACTILE_ZONES)
+    num_zones: int = NUM_TACTILE_ZONES
     palm_zone: str = PALM_ZONE
 
     def __post_init__(self):
