@@ -36,8 +36,7 @@ def one_run(probe, pubs, frames, rate: float, seconds: float, t0: float
             ) -> tuple[float, float]:
     """Returns (fraction of frames answered, input rate actually achieved [frames/s])."""
     from affordance_interfaces.msg import ObjectArray
-    from affordance_ros.nodes.conversions import array_to_image
-    from affordance_ros.nodes.sim_bridge import camera_info
+    from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camera_info
 
     depth_pub, conf_pub, info_pub = pubs
     received = probe.collect(ObjectArray, "/perception/objects", stream_qos(10000))
@@ -49,7 +48,7 @@ def one_run(probe, pubs, frames, rate: float, seconds: float, t0: float
         stamp = sec_to_stamp(t0 + k / rate)
         depth_pub.publish(array_to_image(img.depth, stamp, img.frame_id))
         conf_pub.publish(array_to_image(img.confidence, stamp, img.frame_id))
-        info_pub.publish(camera_info(img.intrinsics, stamp, img.frame_id))
+        info_pub.publish(intrinsics_to_camera_info(img.intrinsics, stamp, img.frame_id))
         due = start + (k + 1) / rate
         while time.monotonic() < due:
             probe.executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))

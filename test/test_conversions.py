@@ -53,3 +53,13 @@ def test_camera_info_checks():
         camera_info_intrinsics(info)
     info.k = [238.7, 0.0, 88.0, 0.0, 238.7, 71.0, 0.0, 0.0, 1.0]
     assert camera_info_intrinsics(info) == (238.7, 238.7, 88.0, 71.0, 176, 144)
+
+
+def test_camera_info_round_trip():
+    from affordance_ros.core.sim.camera import CameraIntrinsics
+    from affordance_ros.nodes.conversions import intrinsics_to_camera_info
+
+    intr = CameraIntrinsics(176, 144, 238.7, 238.7, 88.0, 71.0)
+    msg = intrinsics_to_camera_info(intr, sec_to_stamp(2.0), "cam")
+    assert camera_info_intrinsics(msg) == (238.7, 238.7, 88.0, 71.0, 176, 144)
+    assert msg.header.frame_id == "cam" and list(msg.p)[:3] == [238.7, 0.0, 88.0]

@@ -65,6 +65,21 @@ def color_to_image(pixels: np.ndarray, stamp, frame_id: str, encoding: str = "bg
     return msg
 
 
+def intrinsics_to_camera_info(intr, stamp, frame_id: str):
+    """Pinhole intrinsics (fx, fy, cx, cy, width, height attributes) -> sensor_msgs/CameraInfo
+    without distortion (the inverse of camera_info_intrinsics)."""
+    from sensor_msgs.msg import CameraInfo
+
+    msg = CameraInfo(width=int(intr.width), height=int(intr.height),
+                     distortion_model="plumb_bob", d=[0.0] * 5)
+    msg.k = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
 def camera_info_intrinsics(msg) -> tuple[float, float, float, float, int, int]:
     """sensor_msgs/CameraInfo -> (fx, fy, cx, cy, width, height), checked."""
     k = list(msg.k)

@@ -42,7 +42,7 @@ from affordance_ros.nodes.common import (
     stamp_to_sec,
     stream_qos,
 )
-from affordance_ros.nodes.conversions import array_to_image
+from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camera_info
 
 
 class SimBridge(Node):
@@ -152,7 +152,7 @@ class SimBridge(Node):
         # 32FC1 little-endian; depth per REP 118 (metres, NaN = no return)
         self.depth_pub.publish(array_to_image(image.depth, stamp, frame))
         self.conf_pub.publish(array_to_image(image.confidence, stamp, frame))
-        self.info_pub.publish(camera_info(image.intrinsics, stamp, frame))
+        self.info_pub.publish(intrinsics_to_camera_info(image.intrinsics, stamp, frame))
         self.frames += 1
 
     def _publish_camera_pose(self) -> None:
@@ -259,17 +259,6 @@ class SimBridge(Node):
 
 def float_array(values: np.ndarray) -> array.array:
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
-
-
-def camera_info(intr, stamp, frame_id: str) -> CameraInfo:
-    msg = CameraInfo(width=int(intr.width), height=int(intr.height),
-                     distortion_model="plumb_bob", d=[0.0] * 5)
-    msg.k = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
-    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    msg.p = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    return msg
 
 
 def object_state_msg(state) -> ObjectState:
