@@ -13,6 +13,7 @@ NODES = {
     "sim_bridge": "affordance_ros.nodes.sim_bridge:main",
     "motion_controller": "affordance_ros.nodes.motion_controller:main",
     "range_features": "affordance_ros.nodes.range_features:main",
+    "standin_driver": "affordance_ros.nodes.standin_driver:main",
 }
 
 setup(
