@@ -14,6 +14,8 @@ NODES = {
     "motion_controller": "affordance_ros.nodes.motion_controller:main",
     "range_features": "affordance_ros.nodes.range_features:main",
     "standin_driver": "affordance_ros.nodes.standin_driver:main",
+    "session_recorder": "affordance_ros.nodes.session_recorder:main",
+    "session_player": "affordance_ros.nodes.session_player:main",
 }
 
 setup(
