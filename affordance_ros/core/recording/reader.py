@@ -194,7 +194,9 @@ def _records(path: Path, truncated: list[TruncatedFile]):
         except BagError:
             raise
         except Exception as exc:  # CRC, decompression, record decoding: untrusted bytes
-            if "exceeds limit" in str(exc):  # a length running past the end: cut, not corrupt
+            # mcap's stream returns short reads at the end of the file: a record cut there
+            # fails in whatever parses it next, so "reached the end" is what tells a cut
+            if f.tell() >= size or "exceeds limit" in str(exc):
                 truncated.append(TruncatedFile(path, last_good, size))
                 return
             raise BagError(f"{path}: corrupt MCAP data after byte {last_good}: "

@@ -196,6 +196,11 @@ class BagWriter:
         self._register(topic)
         return topic
 
+    def update_offered_qos(self, name: str, offered_qos_profiles: Iterable[QosProfile]) -> None:
+        """Publishers that appeared later: metadata.yaml lists them (channels keep the first)."""
+        topic = self.metadata.topics[name]
+        topic.offered_qos_profiles = tuple(offered_qos_profiles)
+
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         self._check_open()
