@@ -1,0 +1,319 @@
+"""Phase II relation-instance datasets: the explorer writes them, the learner reads them.
+
+File format (append-only JSON Lines, UTF-8; the same convention as the Phase I datasets: a
+header line pins what the records mean): a header line
+
+    {"format": "affordance_ros/relation_instances", "version": 1, "entity_length": 32,
+     "feature_names": [...32 names, see core.entity_features...], "source": "...", "config": {...}}
+
+then one relation instance <effect, entity, behaviour> per line:
+
+    {"trial": 17, "seed": 123456, "behavior": "open_off_on_reflex_towards_object",
+     "alpha": [0.3],                              behaviour parameters (approach direction [rad])
+     "features_before": [32], "features_after": [32], "effect": [32],   after - before
+     "object": {"shape": "box", "dimensions": [x, y, z], "pose": [x, y, z, qx, qy, qz, qw]}}
+
+`object` is the simulator's ground truth ("perfect object information"); on hardware it may be
+{"shape": "", "dimensions": [], "pose": []}. Other keys are kept in `extra` (the lead's explorer
+may add e.g. "status" or timings). Every line is flushed and fsynced by the writer, a torn last
+line (crash mid-write) is reported and skipped by the reader and truncated by a resuming writer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from affordance_ros.core.entity_features import ENTITY_LENGTH, entity_feature_names
+
+DATASET_FORMAT = "affordance_ros/relation_instances"
+DATASET_VERSION = 1
+SHAPES = ("box", "cylinder", "sphere")
+EFFECT_TOLERANCE = 1e-6  # |effect - (after - before)| allowed (float round trips)
+
+
+
+class DatasetError(ValueError):
+    """The file is not a relation dataset, or a record in it is invalid (message says where)."""
+
+
+__all__ = ["DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "RelationDataset",
+           "RelationRecord", "RelationWriter", "dataset_header", "read_relations"]
+
+
+def dataset_header(source: str = "", config: dict | None = None) -> dict:
+    return {"format": DATASET_FORMAT, "version": DATASET_VERSION,
+            "entity_length": ENTITY_LENGTH, "feature_names": entity_feature_names(),
+            "source": source, "config": dict(config or {})}
+
+
+@dataclass
+class RelationRecord:
+    """One relation instance (one trial)."""
+
+    trial: int
+    behavior: str
+    alpha: list[float]
+    features_before: list[float]
+    features_after: list[float]
+    effect: list[float] | None = None  # computed as after - before when None
+    seed: int = -1
+    shape: str = ""
+    dimensions: list[float] = field(default_factory=list)
+    pose: list[float] = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        before = _vector(self.features_before, "features_before", ENTITY_LENGTH)
+        after = _vector(self.features_after, "features_after", ENTITY_LENGTH)
+        effect = (after - before if self.effect is None
+                  else _vector(self.effect, "effect", ENTITY_LENGTH))
+        d = dict(self.extra)
+        d.update({"trial": int(self.trial), "seed": int(self.seed), "behavior": str(self.behavior),
+                  "alpha": [float(a) for a in self.alpha],
+                  "features_before": before.tolist(), "features_after": after.tolist(),
+                  "effect": effect.tolist(),
+                  "object": {"shape": str(self.shape),
+                             "dimensions": [float(v) for v in self.dimensions],
+                             "pose": [float(v) for v in self.pose]}})
+        _check_record(d, "record")
+        return d
+
+
+class RelationWriter:
+    """Append relation instances to `path`: a new file gets the header; an existing one is
+    resumed (its header's format, version and layout must match, and `config` too when given;
+    a torn last line is truncated first). Every line is flushed and fsynced before append()
+    returns, so a crash loses at most the instance being written."""
+
+    def __init__(self, path: str | Path, source: str = "", config: dict | None = None):
+        self.path = Path(path)
+        header = dataset_header(source, config)
+        self.problems: list[str] = []
+        self.completed_trials: set[int] = set()
+        if self.path.exists() and self.path.stat().st_size > 0:
+            contents = _read_lines(self.path)
+            keys = ("format", "version", "entity_length", "feature_names")
+            if config is not None:
+                keys += ("config",)
+            diff = [k for k in keys if contents.header.get(k) != header.get(k)]
+            if diff:
+                raise DatasetError(f"{self.path} was written with different settings "
+                                   f"({', '.join(diff)}); use another file to start afresh")
+            self.problems = list(contents.problems)
+            self.completed_trials = {int(r["trial"]) for r in contents.records
+                                     if isinstance(r, dict) and isinstance(r.get("trial"), int)}
+            if contents.torn_tail:
+                with open(self.path, "r+b") as f:
+                    f.truncate(contents.valid_bytes)
+            self._file = open(self.path, "a", encoding="utf-8")
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "w", encoding="utf-8")
+            self._write(header)
+
+    def _write(self, obj: dict) -> None:
+        self._file.write(json.dumps(obj, separators=(",", ":")) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def append(self, record: RelationRecord | dict) -> None:
+        d = record.to_dict() if isinstance(record, RelationRecord) else dict(record)
+        _check_record(d, "record")
+        self._write(d)
+        self.completed_trials.add(int(d["trial"]))
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self) -> RelationWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass
+class _Lines:
+    header: dict
+    records: list
+    problems: list[str]
+    torn_tail: bool
+    valid_bytes: int
+
+
+def _read_lines(path: Path) -> _Lines:
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"cannot read relation dataset {path}: {exc}") from None
+    *complete, tail = data.split(b"\n")  # after the last newline: nothing, or a torn line
+    problems = []
+    torn = bool(tail.strip())
+    if torn:
+        problems.append(f"{path}: incomplete last line ({len(tail)} bytes, a crash mid-write?)"
+                        f" skipped")
+    if not complete:
+        raise DatasetError(f"{path} is empty" if not torn else f"{path}: header is incomplete")
+    try:
+        header = json.loads(complete[0])
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: header line is not JSON: {exc}") from None
+    if not isinstance(header, dict) or header.get("format") != DATASET_FORMAT:
+        raise DatasetError(f"{path} is not a {DATASET_FORMAT} dataset")
+    records = []
+    for k, line in enumerate(complete[1:], start=2):
+        if not line.strip():
+            continue
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{path}: line {k} is corrupt: {exc}") from None
+    return _Lines(header, records, problems, torn, len(data) - len(tail))
+
+
+@dataclass
+class RelationDataset:
+    """Relation instances as arrays (row i = one trial)."""
+
+    trial: np.ndarray  # (n,) int
+    seed: np.ndarray  # (n,) int
+    behavior: list[str]
+    alpha: np.ndarray  # (n, alpha_dim)
+    features_before: np.ndarray  # (n, 32)
+    features_after: np.ndarray  # (n, 32)
+    effect: np.ndarray  # (n, 32)
+    shape: list[str]
+    dimensions: list[list[float]]
+    pose: list[list[float]]
+    header: dict = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)  # e.g. a skipped torn last line
+    torn_tail: bool = False
+
+    def __len__(self) -> int:
+        return len(self.trial)
+
+    @property
+    def alpha_dim(self) -> int:
+        return int(self.alpha.shape[1])
+
+    def behaviors(self) -> list[str]:
+        return sorted(set(self.behavior))
+
+    def subset(self, index) -> RelationDataset:
+        idx = np.asarray(index)
+        if idx.dtype == bool:
+            idx = np.flatnonzero(idx)
+        pick = [int(i) for i in idx]
+        return RelationDataset(
+            self.trial[idx], self.seed[idx], [self.behavior[i] for i in pick], self.alpha[idx],
+            self.features_before[idx], self.features_after[idx], self.effect[idx],
+            [self.shape[i] for i in pick], [self.dimensions[i] for i in pick],
+            [self.pose[i] for i in pick], dict(self.header), list(self.problems),
+            self.torn_tail)
+
+    @classmethod
+    def from_records(cls, records: Iterable[dict | RelationRecord], header: dict | None = None,
+                     problems: list[str] | None = None,
+                     torn_tail: bool = False) -> RelationDataset:
+        rows = []
+        for k, r in enumerate(records):
+            d = r.to_dict() if isinstance(r, RelationRecord) else r
+            _check_record(d, f"record {k}")
+            rows.append(d)
+        if not rows:
+            raise DatasetError("no relation instances")
+        dims = {len(d["alpha"]) for d in rows}
+        if len(dims) != 1:
+            raise DatasetError(f"records disagree on the number of parameters alpha: "
+                               f"{sorted(dims)}")
+        a_dim = dims.pop()
+
+        def arr(key, width):
+            return np.asarray([d[key] for d in rows], dtype=np.float64).reshape(len(rows), width)
+
+        return cls(np.asarray([d["trial"] for d in rows], dtype=np.int64),
+                   np.asarray([d.get("seed", -1) for d in rows], dtype=np.int64),
+                   [d["behavior"] for d in rows], arr("alpha", a_dim),
+                   arr("features_before", ENTITY_LENGTH), arr("features_after", ENTITY_LENGTH),
+                   arr("effect", ENTITY_LENGTH),
+                   [d["object"]["shape"] for d in rows],
+                   [list(d["object"]["dimensions"]) for d in rows],
+                   [list(d["object"]["pose"]) for d in rows],
+                   dict(header or {}), list(problems or []), torn_tail)
+
+    def records(self) -> list[dict]:
+        return [RelationRecord(int(self.trial[i]), self.behavior[i], self.alpha[i].tolist(),
+                               self.features_before[i].tolist(), self.features_after[i].tolist(),
+                               self.effect[i].tolist(), int(self.seed[i]), self.shape[i],
+                               self.dimensions[i], self.pose[i]).to_dict()
+                for i in range(len(self))]
+
+
+def read_relations(path: str | Path) -> RelationDataset:
+    """Read a dataset file; a torn last line is skipped and listed in `problems`; a corrupt
+    line elsewhere, a wrong header or an invalid record raise DatasetError with its line."""
+    path = Path(path)
+    contents = _read_lines(path)
+    h = contents.header
+    if h.get("version") != DATASET_VERSION:
+        raise DatasetError(f"{path}: relation dataset version {h.get('version')!r}, this reader "
+                           f"understands {DATASET_VERSION}")
+    if h.get("entity_length") != ENTITY_LENGTH or h.get("feature_names") != \
+            entity_feature_names():
+        raise DatasetError(f"{path}: feature layout differs from core.entity_features "
+                           f"(entity_length {h.get('entity_length')!r}, expected {ENTITY_LENGTH})")
+    for k, rec in enumerate(contents.records):
+        try:
+            _check_record(rec, "record")
+        except DatasetError as exc:
+            raise DatasetError(f"{path}: relation instance {k + 1} (line {k + 2}): {exc}") \
+                from None
+    return RelationDataset.from_records(contents.records, h, contents.problems,
+                                        contents.torn_tail)
+
+
+def _vector(values, name: str, length: int | None) -> np.ndarray:
+    try:
+        v = np.asarray(values, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise DatasetError(f"{name} is not a list of numbers: {exc}") from None
+    if length is not None and v.shape[0] != length:
+        raise DatasetError(f"{name} has {v.shape[0]} entries, expected {length}")
+    if not np.all(np.isfinite(v)):
+        raise DatasetError(f"{name} contains NaN or inf")
+    return v
+
+
+def _check_record(d, what: str) -> None:
+    if not isinstance(d, dict):
+        raise DatasetError(f"{what} is not a JSON object")
+    for key in ("trial", "behavior", "alpha", "features_before", "features_after", "effect",
+                "object"):
+        if key not in d:
+            raise DatasetError(f"{what} has no {key!r}")
+    if not isinstance(d["trial"], int) or not isinstance(d["behavior"], str):
+        raise DatasetError(f"{what}: trial must be an int and behavior a string")
+    before = _vector(d["features_before"], "features_before", ENTITY_LENGTH)
+    after = _vector(d["features_after"], "features_after", ENTITY_LENGTH)
+    effect = _vector(d["effect"], "effect", ENTITY_LENGTH)
+    _vector(d["alpha"], "alpha", None)
+    worst = float(np.max(np.abs(effect - (after - before))))
+    if not worst <= EFFECT_TOLERANCE:
+        raise DatasetError(f"{what}: effect differs from features_after - features_before by "
+                           f"{worst:.3g}")
+    obj = d["object"]
+    if not isinstance(obj, dict) or not {"shape", "dimensions", "pose"} <= set(obj):
+        raise DatasetError(f"{what}: object must hold shape, dimensions and pose")
+    if obj["shape"] not in ("", *SHAPES):
+        raise DatasetError(f"{what}: unknown object shape {obj['shape']!r}")
+    for key in ("dimensions", "pose"):
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in obj[key]):
+            raise DatasetError(f"{what}: object {key} must be finite numbers")
