@@ -1,0 +1,166 @@
+"""The learning stage on the toy world: Algorithm 2 structure, predictor, model files, reports."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from affordance_ros.core.affordance_learning import (
+    LearningConfig,
+    LearningError,
+    learn_affordances,
+    write_reports,
+)
+from affordance_ros.core.effect_model import EffectModel, ModelFormatError, ModelInputError
+from affordance_ros.core.effects import ChannelEffectClustering, describe_effect
+from affordance_ros.core.synthetic_relations import generate_dataset, true_outcomes
+
+N = 1000
+SMALL = LearningConfig(n_train=600, n_test=160, n_opt=3, learning_curve=(60, 200, 400),
+                       search="coarse_to_fine", n_jobs=1)
+
+
+@pytest.fixture(scope="module")
+def learned():
+    ds = generate_dataset(N, seed=11)
+    return ds, learn_affordances(ds, SMALL, source="toy world")
+
+
+def test_channel_structure_and_final_categories(learned):
+    ds, result = learned
+    cl = result.clustering
+    channels = {ch.name: ch for ch in cl.channels_}
+    assert channels["visibility"].accepted and channels["visibility"].k == 2
+    assert channels["tactile"].accepted and channels["tactile"].k == 2
+    # every channel ends accepted with k >= 2 or with k = 1 (no categories)
+    for ch in cl.channels_:
+        assert ch.accepted == (ch.k >= 2)
+        last = ch.attempts[-1]
+        assert all(a >= SMALL.accuracy_threshold for a in last.ovr_accuracies) or not ch.accepted
+        for earlier in ch.attempts[:-1]:  # every rejected attempt had a failing category
+            assert min(earlier.ovr_accuracies) < SMALL.accuracy_threshold
+    labels = sorted(c.label for c in cl.categories_)
+    assert labels == ["disappeared", "grasped", "grasped and disappeared", "pushed"]
+    # each category is (almost) one true outcome of the toy world
+    truth = np.array(true_outcomes(N, seed=11))
+    expect = {"disappeared": "disappeared", "grasped": "grasped", "pushed": "pushed",
+              "grasped and disappeared": "grasped_disappeared"}
+    for c in cl.categories_:
+        members = truth[cl.labels_ == c.id]
+        assert np.mean(members == expect[c.label]) > 0.9, (c.label, c.member_count)
+        assert all(cmb.accuracy >= SMALL.accuracy_threshold
+                   for cmb in cl.combinations_ if cmb.kept)
+    # assign() puts the training effects back where fit() put them
+    kept = cl.labels_ >= 0
+    assert np.mean(cl.assign(ds.effect[kept]) == cl.labels_[kept]) > 0.97
+
+
+def test_predictor_accuracy_and_balanced_split(learned):
+    _, result = learned
+    y = result.clustering.labels_
+    test_counts = np.bincount(y[result.test_index])
+    assert len(set(test_counts)) == 1  # balanced held-out test set
+    assert len(set(np.bincount(y[result.train_index]))) == 1  # subsampled balanced train set
+    assert not set(result.train_index) & set(result.test_index)
+    assert result.computed.test_balanced_accuracy > 0.7  # chance: 0.25; ~240 training rows
+    assert result.perfect is not None and result.perfect.test_balanced_accuracy > 0.6
+    assert result.computed.confusion.sum() == len(result.test_index)
+    assert [p["n_train"] for p in result.learning_curve][:2] == [60, 200]
+    assert result.timings["learning_stage_s"] < 60
+
+
+def test_model_file_round_trip_and_errors(learned, tmp_path):
+    ds, result = learned
+    path = result.model.save(tmp_path / "model.npz")
+    model = EffectModel.load(path)
+    x = np.hstack([ds.features_before, ds.alpha])[:50]
+    ids_a, p_a = result.model.predict_inputs(x)
+    ids_b, p_b = model.predict_inputs(x)
+    np.testing.assert_array_equal(ids_a, ids_b)
+    np.testing.assert_allclose(p_a, p_b, rtol=0, atol=1e-12)
+    # the in-memory model agrees with the sklearn predictor it came from
+    np.testing.assert_array_equal(ids_b, result.computed.predictor.predict(x))
+    pred = model.predict(ds.features_before[0], ds.alpha[0])
+    assert pred.label == model.categories[pred.category_id].label
+    assert pred.probabilities.shape == (4,) and abs(pred.probabilities.sum() - 1) < 1e-9
+    assert model.behavior == "grasp" and model.training["instances"] == N
+    with pytest.raises(ModelInputError, match="features have 31 entries"):
+        model.predict(ds.features_before[0][:31], ds.alpha[0])
+    with pytest.raises(ModelInputError, match="parameters have 2 entries"):
+        model.predict(ds.features_before[0], [0.1, 0.2])
+
+    raw = path.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ModelFormatError, match="not a readable"):
+        EffectModel.load(tmp_path / "cut.npz")
+    with pytest.raises(ModelFormatError, match="does not exist"):
+        EffectModel.load(tmp_path / "none.npz")
+
+    def rewrite(name, change_meta=None, change_arrays=None):
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(bytes(arrays.pop("metadata")).decode())
+        if change_meta:
+            change_meta(meta)
+        if change_arrays:
+            change_arrays(arrays)
+        blob = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+        np.savez(tmp_path / name, metadata=blob, **arrays)
+        return tmp_path / name
+
+    with pytest.raises(ModelFormatError, match="format version 99"):
+        EffectModel.load(rewrite("v.npz", lambda m: m.update(format_version=99)))
+    with pytest.raises(ModelFormatError, match="feature layout differs"):
+        EffectModel.load(rewrite("l.npz", lambda m: m.update(feature_names=m["feature_names"][1:])))
+    with pytest.raises(ModelFormatError, match="checksum of array 'dual_coef'"):
+        EffectModel.load(rewrite("c.npz", change_arrays=lambda a: a.update(
+            dual_coef=a["dual_coef"] * 2)))
+    with pytest.raises(ModelFormatError, match="lacks array"):
+        EffectModel.load(rewrite("m.npz", change_arrays=lambda a: a.pop("intercept")))
+    with zipfile.ZipFile(tmp_path / "pickle.npz", "w") as zf:  # an object array: refused
+        import io
+        buf = io.BytesIO()
+        np.save(buf, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+        zf.writestr("metadata.npy", buf.getvalue())
+    with pytest.raises(ModelFormatError):
+        EffectModel.load(tmp_path / "pickle.npz")
+
+
+def test_reports(learned, tmp_path):
+    _, result = learned
+    paths = write_reports(result, tmp_path)
+    for key in ("table2", "table3", "confusion", "confusion_png", "learning_curve_png",
+                "summary"):
+        assert paths[key].exists() and paths[key].stat().st_size > 100
+    assert paths["learning_curve_png"].read_bytes()[:4] == b"\x89PNG"
+    t3 = paths["table3"].read_text()
+    assert "grasped and disappeared" in t3 and "| id |" in t3
+    assert (tmp_path / "table2_channels.csv").read_text().startswith("channel,k_max,k")
+
+
+def test_suggested_names_from_prototypes():
+    p = np.zeros(32)
+    assert describe_effect(p) == "no change"
+    p[0] = 0.4
+    assert describe_effect(p) == "grasped"
+    p[1] = -1
+    assert describe_effect(p) == "grasped and disappeared"
+    q = np.zeros(32)
+    q[4] = 0.08
+    assert describe_effect(q) == "pushed"
+    q[1] = -1
+    assert describe_effect(q) == "disappeared"
+
+
+def test_structureless_effects_give_no_categories():
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((300, 33))
+    eff = np.zeros((300, 32))
+    eff[:, 0] = 0.01 * rng.standard_normal(300)  # tactile noise only
+    cl = ChannelEffectClustering(n_opt=2, random_state=0).fit(x, eff)
+    assert all(not ch.accepted and ch.k == 1 for ch in cl.channels_)
+    assert len(cl.categories_) == 1 and cl.categories_[0].label == "no change"
+    with pytest.raises(LearningError, match="1 predictable effect category"):
+        learn_affordances(generate_dataset(200, seed=1), LearningConfig(accuracy_threshold=1.0,
+                                                                        n_opt=1))

@@ -1,0 +1,83 @@
+"""Effect predictor: arrays-only RBF decision function, probabilities, hyperparameter search."""
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.datasets import make_classification
+from sklearn.svm import SVC
+
+from affordance_ros.core.effect_predictor import (
+    EffectPredictor,
+    RBFDecision,
+    perfect_features,
+    search_hyperparameters,
+)
+
+
+def data(n_classes, n=240, seed=0):
+    return make_classification(n_samples=n, n_features=8, n_informative=5,
+                               n_classes=n_classes, n_clusters_per_class=1, random_state=seed)
+
+
+@pytest.mark.parametrize("n_classes", [2, 3, 5])
+def test_decision_function_from_arrays_matches_sklearn(n_classes):
+    x, y = data(n_classes)
+    for C, gamma in ((1.0, 0.1), (100.0, 0.01)):
+        ovr = SVC(C=C, gamma=gamma).fit(x, y)
+        ovo = SVC(C=C, gamma=gamma, decision_function_shape="ovo").fit(x, y)
+        rbf = RBFDecision.from_svc(ovr)
+        xt = x + 0.3
+        ref_ovo = ovo.decision_function(xt).reshape(len(xt), -1)
+        np.testing.assert_allclose(rbf.ovo(xt), ref_ovo, rtol=0, atol=1e-9)
+        if n_classes > 2:
+            np.testing.assert_allclose(rbf.ovr(xt), ovr.decision_function(xt), rtol=0, atol=1e-9)
+        pred = rbf.classes[rbf.ovr(xt).argmax(1)]
+        assert np.mean(pred == ovr.predict(xt)) > 0.97  # differs only on vote ties
+
+
+def test_probabilities_without_probability_true():
+    x, y = data(3, n=300)
+    p = EffectPredictor(C=4.0, gamma=0.1, random_state=0).fit(x[:200], y[:200])
+    proba = p.predict_proba(x[200:])
+    np.testing.assert_allclose(proba.sum(1), 1.0)
+    assert np.array_equal(p.classes_[proba.argmax(1)], p.predict(x[200:]))
+    assert p.temperature_ > 0 and p.temperature_ != 1.0
+    assert p.svc_.probability in (False, "deprecated")  # sklearn 1.9 default
+    # calibrated: confident predictions are mostly right
+    conf = proba.max(1) > 0.8
+    assert conf.sum() > 20 and np.mean(p.predict(x[200:])[conf] == y[200:][conf]) > 0.8
+
+
+def test_estimator_contract():
+    x, y = data(3)
+    est = EffectPredictor(C=2.0, gamma=0.05, random_state=1)
+    a, b = clone(est).fit(x, y), clone(est).fit(x, y)
+    np.testing.assert_array_equal(a.decision_function(x), b.decision_function(x))
+    assert a.search_ is None and a.C_ == 2.0
+    assert a.score(x, y) > 0.8
+    with pytest.raises(ValueError, match="at least 2 categories"):
+        clone(est).fit(x, np.zeros(len(x)))
+
+
+def test_coarse_to_fine_is_cheaper_than_the_grid_and_as_good():
+    x, y = data(3, n=200, seed=4)
+    from sklearn.preprocessing import StandardScaler
+
+    xs = StandardScaler().fit_transform(x)
+    kw = dict(c_exponents=(-5, 15), gamma_exponents=(-15, 3), cv=3, random_state=0)
+    grid = search_hyperparameters(xs, y, "grid", **kw)
+    smart = search_hyperparameters(xs, y, "coarse_to_fine", **kw)
+    assert grid.evaluated == 110 and smart.evaluated < 60
+    assert smart.score >= grid.score - 0.03
+    with pytest.raises(ValueError, match="unknown search"):
+        search_hyperparameters(xs, y, "random", **kw)
+
+
+def test_perfect_features_layout():
+    f = perfect_features(["box", "cylinder", "sphere"], [[0.1, 0.2, 0.3], [0.1, 0.4], [0.2]],
+                         [[0.5], [0.0], [-0.5]])
+    np.testing.assert_allclose(f, [[1, 0, 0, 0.1, 0.2, 0.3, 0.5],
+                                   [0, 1, 0, 0.1, 0.1, 0.4, 0.0],
+                                   [0, 0, 1, 0.2, 0.2, 0.2, -0.5]])
+    with pytest.raises(ValueError, match="unknown shape"):
+        perfect_features([""], [[]], [[0.0]])

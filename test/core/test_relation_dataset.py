@@ -1,0 +1,111 @@
+"""Relation-instance JSON Lines: round trip, crash tolerance, validation, toy world."""
+
+import json
+
+import numpy as np
+import pytest
+
+from affordance_ros.core.entity_features import CHANNELS, ENTITY_LENGTH, entity_feature_names
+from affordance_ros.core.relation_dataset import (
+    DatasetError,
+    RelationRecord,
+    RelationWriter,
+    read_relations,
+)
+from affordance_ros.core.synthetic_relations import generate_dataset, true_outcomes
+
+
+def test_layout_matches_perception_and_message():
+    from affordance_ros.core.perception.features import FEATURE_LENGTH
+
+    assert ENTITY_LENGTH == FEATURE_LENGTH + 1 == 32
+    names = entity_feature_names()
+    assert names[0] == "tactile_C" and names[1] == "visibility"
+    assert [names[i] for i in range(*CHANNELS["position"].indices(32))] == \
+        ["pos_x", "pos_y", "pos_z"]
+    assert CHANNELS["shape"].stop - CHANNELS["shape"].start == 27
+
+
+def test_round_trip_and_resume(tmp_path):
+    ds = generate_dataset(20, seed=1)
+    path = tmp_path / "rel.jsonl"
+    with RelationWriter(path, source="test", config={"n": 20}) as w:
+        for rec in ds.records()[:12]:
+            w.append(rec)
+    with RelationWriter(path, source="test", config={"n": 20}) as w:
+        assert w.completed_trials == set(range(12))
+        for rec in ds.records()[12:]:
+            w.append(rec)
+    back = read_relations(path)
+    assert len(back) == 20 and not back.problems
+    np.testing.assert_array_equal(back.effect, ds.effect)
+    np.testing.assert_array_equal(back.alpha, ds.alpha)
+    assert back.shape == ds.shape and back.behaviors() == ["grasp"]
+    with pytest.raises(DatasetError, match="different settings"):
+        RelationWriter(path, source="test", config={"n": 99})
+
+
+def test_torn_last_line_is_reported_and_truncated_on_resume(tmp_path):
+    ds = generate_dataset(5, seed=2)
+    path = tmp_path / "rel.jsonl"
+    with RelationWriter(path) as w:
+        for rec in ds.records():
+            w.append(rec)
+    with open(path, "a") as f:
+        f.write(json.dumps(ds.records()[0])[:40])  # crash mid-write
+    back = read_relations(path)
+    assert len(back) == 5 and back.torn_tail and "incomplete last line" in back.problems[0]
+    with RelationWriter(path) as w:
+        assert w.problems
+        w.append(ds.records()[0] | {"trial": 5})
+    back = read_relations(path)
+    assert len(back) == 6 and not back.torn_tail
+
+
+def test_corrupt_or_invalid_lines_raise_with_their_line(tmp_path):
+    ds = generate_dataset(3, seed=3)
+    path = tmp_path / "rel.jsonl"
+    with RelationWriter(path) as w:
+        for rec in ds.records():
+            w.append(rec)
+    lines = path.read_text().splitlines()
+    bad = json.loads(lines[2])
+    bad["effect"][4] += 0.5  # no longer after - before
+    path.write_text("\n".join([lines[0], lines[1], json.dumps(bad), lines[3]]) + "\n")
+    with pytest.raises(DatasetError, match=r"line 3.*effect differs"):
+        read_relations(path)
+    path.write_text("\n".join([lines[0], lines[1], "{not json", lines[3]]) + "\n")
+    with pytest.raises(DatasetError, match="line 3 is corrupt"):
+        read_relations(path)
+    short = json.loads(lines[1])
+    short["features_before"] = short["features_before"][:31]
+    path.write_text("\n".join([lines[0], json.dumps(short)]) + "\n")
+    with pytest.raises(DatasetError, match="features_before has 31 entries"):
+        read_relations(path)
+    (tmp_path / "other.jsonl").write_text('{"format": "something else"}\n')
+    with pytest.raises(DatasetError, match="not a affordance_ros/relation_instances"):
+        read_relations(tmp_path / "other.jsonl")
+
+
+def test_record_computes_effect_and_rejects_bad_values():
+    before, after = np.zeros(32), np.zeros(32)
+    before[1], after[0] = 1.0, 0.4
+    d = RelationRecord(0, "grasp", [0.1], before, after, shape="sphere", dimensions=[0.1],
+                       pose=[0, 0, 0, 0, 0, 0, 1]).to_dict()
+    assert d["effect"][0] == 0.4 and d["effect"][1] == -1.0
+    after[3] = np.nan
+    with pytest.raises(DatasetError, match="NaN"):
+        RelationRecord(0, "grasp", [0.1], before, after).to_dict()
+    with pytest.raises(DatasetError, match="unknown object shape"):
+        RelationRecord(0, "grasp", [0.1], before, np.zeros(32), shape="cone").to_dict()
+
+
+def test_toy_world_is_seeded_and_has_all_four_outcomes():
+    a, b = generate_dataset(300, seed=5), generate_dataset(300, seed=5)
+    np.testing.assert_array_equal(a.features_after, b.features_after)
+    outcomes = true_outcomes(300, seed=5)
+    assert set(outcomes) == {"grasped", "grasped_disappeared", "pushed", "disappeared"}
+    o = np.array(outcomes)
+    vis = a.effect[:, 1]
+    assert np.all(vis[o == "grasped_disappeared"] == -1) and np.all(vis[o == "pushed"] == 0)
+    assert np.all(a.effect[o == "grasped", 0] > 0.2) and np.all(a.effect[o == "pushed", 0] < 0.1)
