@@ -1,0 +1,224 @@
+"""standin_driver: a small process that replaces sim_bridge the way the real drivers would.
+
+Not the simulator: no PyBullet, no /clock (wall-clock ROS time, use_sim_time false), none of
+the sim-only services. It publishes and follows the driver topics of docs/hardware.md:
+
+* /joint_states (7 arm + 16 hand joints, sim_bridge's names and order) at joint_state_rate;
+  the arm follows /arm_controller/joint_trajectory kinematically, the hand follows
+  /hand_controller/commands at a capped speed;
+* /tactile/contacts: the 16 zones, never in contact (no physics), at tactile_rate;
+* /camera/depth/image + /camera/confidence + /camera/camera_info (one stamp) at camera_rate
+  and the latched /camera/pose: the sim camera's intrinsics and mount, ray-cast against the
+  table and the objects an operator placed with ~/place_object (removed by ~/clear_objects).
+
+Core: affordance_ros/core/standin.py.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from affordance_interfaces.msg import ObjectState, TactileContacts
+from affordance_interfaces.srv import SpawnObject
+from affordance_ros.core.standin import (
+    CAMERA_FRAME,
+    KinematicRobot,
+    ObjectTable,
+    StandinConfig,
+    SyntheticRangeCamera,
+    parse_urdf_limits,
+    zone_names,
+)
+from affordance_ros.nodes.common import (
+    declare_config,
+    latched_qos,
+    run_node,
+    stamp_to_sec,
+    stream_qos,
+)
+from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camera_info
+
+
+def default_urdf() -> Path | None:
+    """The installed cell URDF (joint limits), or the source tree's."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = Path(get_package_share_directory("affordance_ros")) / "urdf" / "cell.urdf"
+    except Exception:  # not installed: running from the source tree
+        path = Path(__file__).resolve().parents[2] / "urdf" / "cell.urdf"
+    return path if path.is_file() else None
+
+
+class StandinDriver(Node):
+    def __init__(self):
+        super().__init__("standin_driver")
+        self.config = declare_config(self, StandinConfig)
+        p = self.declare_parameter
+        rates = {"joint_states": p("joint_state_rate", 100.0).value,
+                 "tactile": p("tactile_rate", 100.0).value,
+                 "camera": p("camera_rate", 2.0).value}
+        self.camera_noise = p("camera_noise", True).value
+        self.render_without_subscribers = p("render_without_subscribers", False).value
+        self.world_frame = p("world_frame", "world").value
+        urdf_file = p("urdf_file", "").value  # "" = installed urdf/cell.urdf; "none" = no limits
+        depth = p("qos_depth", 100).value
+
+        limits = None
+        if urdf_file != "none":
+            path = Path(urdf_file) if urdf_file else default_urdf()
+            if path is None or not path.is_file():
+                raise FileNotFoundError(f"urdf_file {urdf_file!r} not found")
+            limits = parse_urdf_limits(path.read_text())
+        self.robot = KinematicRobot(self.config, limits=limits)
+        self.camera = SyntheticRangeCamera(self.config)
+        self.scene = ObjectTable(self.config)
+        self._zones = zone_names()
+        self._names = list(self.robot.names)
+        self.refused = 0
+
+        qos = stream_qos(depth)
+        self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
+        self.tactile_pub = self.create_publisher(TactileContacts, "/tactile/contacts", qos)
+        cam_qos = stream_qos(10)
+        self.depth_pub = self.create_publisher(Image, "/camera/depth/image", cam_qos)
+        self.conf_pub = self.create_publisher(Image, "/camera/confidence", cam_qos)
+        self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", cam_qos)
+        self.pose_pub = self.create_publisher(PoseStamped, "/camera/pose", latched_qos())
+        self.create_subscription(JointTrajectory, "/arm_controller/joint_trajectory",
+                                 self.on_trajectory, stream_qos(10))
+        self.create_subscription(Float64MultiArray, "/hand_controller/commands",
+                                 self.on_hand_command, qos)
+        self.create_service(SpawnObject, "~/place_object", self.on_place)
+        self.create_service(Trigger, "~/clear_objects", self.on_clear)
+        publish = {"joint_states": self.publish_joint_states, "tactile": self.publish_tactile,
+                   "camera": self.publish_camera}
+        for stream, rate in rates.items():
+            if rate < 0 or not math.isfinite(rate):
+                raise ValueError(f"{stream} rate must be >= 0 Hz, got {rate}")
+            if rate > 0:
+                self.create_timer(1.0 / rate, publish[stream])
+        self.robot.update(self.now())
+        self.publish_camera_pose()
+        self.get_logger().info(
+            f"stand-in driver (kinematic arm + hand, ray-cast SR-4000) ready: rates {rates} Hz, "
+            f"{'URDF joint limits' if limits else 'no joint limits'}")
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ------------------------------------------------------------------ streams
+    def publish_joint_states(self) -> None:
+        msg = JointState(name=self._names)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.robot.update(stamp_to_sec(msg.header.stamp))
+        msg.position = self.robot.positions.tolist()
+        msg.velocity = self.robot.velocities.tolist()
+        msg.effort = [0.0] * len(self._names)
+        msg.header.frame_id = "base_link"
+        self.joint_pub.publish(msg)
+
+    def publish_tactile(self) -> None:
+        n = len(self._zones)
+        msg = TactileContacts(zone_names=self._zones, contact=[False] * n, force=[0.0] * n)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "palm"
+        self.tactile_pub.publish(msg)
+
+    def publish_camera(self) -> None:
+        if not self.render_without_subscribers and (
+                self.depth_pub.get_subscription_count() + self.conf_pub.get_subscription_count()
+                + self.info_pub.get_subscription_count()) == 0:
+            return
+        depth, confidence = self.camera.render(self.scene.objects, noise=self.camera_noise)
+        stamp = self.get_clock().now().to_msg()
+        self.depth_pub.publish(array_to_image(depth, stamp, CAMERA_FRAME))
+        self.conf_pub.publish(array_to_image(confidence, stamp, CAMERA_FRAME))
+        self.info_pub.publish(intrinsics_to_camera_info(self.camera.intrinsics, stamp,
+                                                        CAMERA_FRAME))
+
+    def publish_camera_pose(self) -> None:
+        msg = PoseStamped()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.world_frame
+        pos, q = self.camera.position, self.camera.orientation
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, pos)
+        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+         msg.pose.orientation.w) = map(float, q)
+        self.pose_pub.publish(msg)
+
+    # ------------------------------------------------------------------ commands
+    def on_trajectory(self, msg: JointTrajectory) -> None:
+        points = [{"positions": list(pt.positions), "velocities": list(pt.velocities),
+                   "time_from_start": stamp_to_sec(pt.time_from_start)} for pt in msg.points]
+        now = self.now()
+        start = stamp_to_sec(msg.header.stamp)
+        try:  # zero stamp or a stamp in the past: start now (ROS convention)
+            end = self.robot.follow_trajectory(list(msg.joint_names), points,
+                                               start if start > now else now, now)
+        except ValueError as exc:
+            self._refuse("/arm_controller/joint_trajectory", exc)
+            return
+        self.get_logger().debug(f"following {len(points)} points until t={end:.3f} s")
+
+    def on_hand_command(self, msg: Float64MultiArray) -> None:
+        try:
+            self.robot.update(self.now())
+            self.robot.set_hand_targets(list(msg.data))
+        except ValueError as exc:
+            self._refuse("/hand_controller/commands", exc)
+
+    def _refuse(self, topic: str, exc: Exception) -> None:
+        self.refused += 1
+        self.get_logger().error(f"refused command #{self.refused} on {topic}: {exc}")
+
+    # ------------------------------------------------------------------ operator services
+    def on_place(self, request, response):
+        try:
+            position = orientation = None
+            if request.use_pose:
+                pp, po = request.pose.position, request.pose.orientation
+                position, orientation = (pp.x, pp.y, pp.z), (po.x, po.y, po.z, po.w)
+            if request.clear_existing:
+                self.scene.clear()
+            obj = self.scene.place(request.shape, list(request.dimensions), position,
+                                   orientation)
+        except ValueError as exc:
+            response.success, response.message = False, f"place refused: {exc}"
+            self.get_logger().error(response.message)
+            return response
+        state = ObjectState(id=obj.id, shape=obj.shape, dimensions=list(obj.dimensions),
+                            status=ObjectState.STATUS_ON_TABLE)
+        state.pose.position.x, state.pose.position.y, state.pose.position.z = map(
+            float, obj.position)
+        (state.pose.orientation.x, state.pose.orientation.y, state.pose.orientation.z,
+         state.pose.orientation.w) = map(float, obj.orientation)
+        response.success, response.object = True, state
+        response.message = (f"placed {obj.shape} {np.round(obj.dimensions, 3).tolist()} m at "
+                            f"{np.round(obj.position, 3).tolist()}")
+        self.get_logger().info(response.message)
+        return response
+
+    def on_clear(self, request, response):
+        n = self.scene.clear()
+        response.success, response.message = True, f"removed {n} object(s)"
+        self.get_logger().info(response.message)
+        return response
+
+
+def main(args=None) -> int:
+    return run_node(StandinDriver, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
