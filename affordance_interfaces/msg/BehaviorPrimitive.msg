@@ -17,4 +17,8 @@ bool reflex                        # grasp reflex enabled during the segment
 uint8 direction                    # DIRECTION_*
 VelocityRange initial_velocity     # [m/s] Q1..Q3 of the hand speed at segment start
 VelocityRange final_velocity       # [m/s] Q1..Q3 of the hand speed at segment end
+VelocityRange parent_speed         # [m/s] Q1..Q3 of the parent's speed parameter V over the
+                                   # executions the segments came from (how to execute it)
+float64 parent_speed_median        # [m/s] the V the motion_controller uses by default
 uint32 segment_count               # number of segments in the group
+uint32 execution_count             # number of executions contributing segments

@@ -97,7 +97,7 @@ class Segment:
 class DiscoveryConfig:
     onf_duration: float = 0.15  # [s] as in touch perception
     min_segment_samples: int = 3  # shorter direction/reflex-only cuts are merged away
-    min_group_fraction: float = 0.02  # groups below this share of their hand state's
+    min_group_fraction: float = 0.03  # groups below this share of their hand state's
     min_group_count: int = 3  # executions (or count) are noise, not primitives
 
 
@@ -178,6 +178,11 @@ class Primitive:
     segment_count: int
     execution_count: int
     label: str = ""  # report label from paper_label(); never used by the algorithm
+    # The parent behaviour's speed parameter V over the contributing executions: Q1, Q3 and
+    # the median, which is how the primitive is executed (core.motion.primitives).
+    parent_speed: tuple[float, float] = (0.0, 0.0)
+    parent_speed_median: float = 0.0
+    parent_behavior: str = "swing_hand"
 
     @property
     def signature(self) -> str:
@@ -218,8 +223,11 @@ def discover_primitives(executions: list[ExecutionSeries],
     cfg = config or DiscoveryConfig()
     groups: dict[tuple, list[Segment]] = defaultdict(list)
     runs = defaultdict(int)
+    speeds = {}  # execution id -> the parent's V
     for ex in executions:
         runs[ex.hand_state] += 1
+        if "V" in ex.parameters:
+            speeds[ex.execution_id] = float(ex.parameters["V"])
         for seg in segment_execution(ex, cfg):
             if seg.direction == 0:
                 continue  # hand at rest throughout: not a movement primitive
@@ -234,10 +242,13 @@ def discover_primitives(executions: list[ExecutionSeries],
         q_ini = np.percentile([s.initial_speed for s in segs], [25, 75])
         q_fin = np.percentile([s.final_speed for s in segs], [25, 75])
         name = f"{hand}_{ini_name}_{fin_name}_{'reflex' if reflex else 'noreflex'}_{dir_name}"
+        v_parent = [speeds[s.execution_id] for s in segs if s.execution_id in speeds]
+        q_v = np.percentile(v_parent, [25, 50, 75]) if v_parent else np.zeros(3)
         primitives.append(Primitive(
             name, hand, ini_name, fin_name, bool(reflex), dir_name,
             (float(q_ini[0]), float(q_ini[1])), (float(q_fin[0]), float(q_fin[1])),
-            len(segs), n_exec, paper_label(hand, ini_name, fin_name, bool(reflex), dir_name)))
+            len(segs), n_exec, paper_label(hand, ini_name, fin_name, bool(reflex), dir_name),
+            (float(q_v[0]), float(q_v[2])), float(q_v[1])))
     return primitives
 
 
@@ -263,6 +274,8 @@ def load_primitives(path: str | Path) -> list[Primitive]:
             p = dict(p)
             p["initial_velocity"] = tuple(float(v) for v in p["initial_velocity"])
             p["final_velocity"] = tuple(float(v) for v in p["final_velocity"])
+            if "parent_speed" in p:
+                p["parent_speed"] = tuple(float(v) for v in p["parent_speed"])
             out.append(Primitive(**p))
         except (TypeError, KeyError, ValueError) as exc:
             raise ValueError(f"{path}: primitive #{i} is malformed: {exc}") from exc

@@ -1,0 +1,108 @@
+"""Executing a discovered behaviour primitive b_i(alpha).
+
+A primitive is a segment type of swing-hand (core.discovery): a movement direction, a reflex
+status, a hand state and the touch transition it produces. It is executed as that part of
+the parent behaviour, with the parent's speed V at the median of the executions it was found
+in (or a V the caller gives):
+
+- towards the object (grasp, hit, tap, drag): prepare + reach of swing-hand along alpha,
+  then hold still; the reflex armed if the primitive had it (disabled from the start if not);
+- towards self (carry, drop, release, move-hand): the withdraw line of swing-hand from where
+  the palm is now, back along alpha and up, then hold; a hand that holds something keeps
+  closing if the primitive has the reflex, opens if not (release).
+
+The plan is a SwingHandPlan (same trajectory, phase and direction queries), so the
+motion_controller and the batch executor run primitives exactly like swing-hand.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from affordance_ros.core.motion.config import MotionConfig
+from affordance_ros.core.motion.kinematics import ArmKinematics
+from affordance_ros.core.motion.swing_hand import (
+    Direction,
+    Phase,
+    PlanningError,
+    SwingHandPlan,
+    _timed_line,
+    approach_frame,
+    plan_swing_hand,
+)
+
+
+def primitive_speed(primitive, speed: float | None, config: MotionConfig) -> float:
+    v = float(primitive.parent_speed_median if speed is None else speed)
+    if not math.isfinite(v) or v < 0:
+        raise PlanningError(f"primitive speed must be finite and >= 0, got {v}")
+    return min(v, config.max_speed)
+
+
+def plan_primitive(kinematics: ArmKinematics, primitive, alpha: float = 0.0,
+                   speed: float | None = None, config: MotionConfig | None = None,
+                   start_configuration: Sequence[float] | None = None,
+                   object_position: Sequence[float] | None = None) -> SwingHandPlan:
+    """Plan primitive `primitive` (a core.discovery.Primitive) with approach azimuth alpha."""
+    cfg = config or MotionConfig()
+    if not math.isfinite(float(alpha)):
+        raise PlanningError("alpha must be finite")
+    v = primitive_speed(primitive, speed, cfg)
+    clenched = primitive.hand_state == "clenched"
+    # Reflex off for the whole primitive: disable at t = 0 (no effect on a fist).
+    disable_time = -1.0 if primitive.reflex else 0.0
+    if primitive.direction == "towards_object":
+        full = plan_swing_hand(kinematics, v, alpha, clenched, disable_time, cfg,
+                               object_position=object_position,
+                               start_configuration=start_configuration)
+        reach = full.phase("reach")
+        keep = full.times <= reach.end + 1e-9
+        times = full.times[keep]
+        positions, velocities = full.positions[keep], full.velocities[keep]
+        palms = full.palm_positions[keep]
+        phases = [p for p in full.phases if p.name in ("prepare", "reach")]
+        waypoints = {k: full.waypoints[k] for k in ("start", "through")}
+        configurations = {k: full.configurations[k] for k in ("initial", "start", "through")}
+        peak = full.reach_peak_speed
+        orientation = full.palm_orientation
+        d = full.approach_direction
+        obj = full.object_position
+        ik_error = full.ik_error
+    elif primitive.direction == "towards_self":
+        q0 = np.asarray(cfg.rest_pose if start_configuration is None else start_configuration,
+                        float).reshape(7)
+        p0, orientation = kinematics.forward_kinematics(q0)
+        p0, orientation = np.asarray(p0, float), np.asarray(orientation, float)
+        d, _, _ = approach_frame(float(alpha))
+        p1 = p0 - cfg.withdraw_distance * d + np.array([0.0, 0.0, cfg.withdraw_lift])
+        (ts, positions, velocities, palms, ik_error), t_wd, peak = _timed_line(
+            kinematics, q0, p0, p1, orientation, cfg.withdraw_speed_ratio * v, cfg)
+        times = ts
+        phases = [Phase("withdraw", 0.0, t_wd, Direction.TOWARDS_SELF)]
+        waypoints = {"from": p0, "carry": p1}
+        configurations = {"initial": q0, "carry": positions[-1].copy()}
+        obj = np.asarray(cfg.default_object_position if object_position is None
+                         else object_position, float)
+    else:
+        raise PlanningError(f"primitive {primitive.name!r} has no movement direction "
+                            f"({primitive.direction!r})")
+    t_end = float(times[-1])
+    if cfg.hold_duration > 0:
+        phases.append(Phase("hold", t_end, t_end + cfg.hold_duration, Direction.NONE))
+        times = np.append(times, t_end + cfg.hold_duration)
+        positions = np.vstack([positions, positions[-1:]])
+        velocities = np.vstack([velocities, np.zeros((1, velocities.shape[1]))])
+        palms = np.vstack([palms, palms[-1:]])
+    return SwingHandPlan(
+        speed=v, alpha=float(alpha), hand_clenched=clenched, reflex_disable_time=disable_time,
+        object_position=np.asarray(obj, float), approach_direction=np.asarray(d, float),
+        palm_orientation=np.asarray(orientation, float), waypoints=waypoints,
+        configurations=configurations, phases=tuple(phases), times=np.asarray(times, float),
+        positions=np.asarray(positions, float), velocities=np.asarray(velocities, float),
+        palm_positions=np.asarray(palms, float), reach_peak_speed=float(peak),
+        withdraw_peak_speed=float(peak) if primitive.direction == "towards_self" else 0.0,
+        ik_error=float(ik_error), behavior=primitive.name)
+

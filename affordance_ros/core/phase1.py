@@ -1,0 +1,287 @@
+"""Phase I exploration: many swing-hand executions on the small object, stored for discovery.
+
+The robot swings its hand at the same small object at the fixed reachable spot, with the
+hand speed V drawn uniformly from [0, max_speed], the hand open, and in a fraction of the
+trials the grasp reflex disabled at a random moment of the swing; then the same with a
+clenched hand. Every trial is fully determined by (run seed, hand state, trial index), so a
+batch run, a parallel batch run and the node graph's explorer execute the same trials.
+
+Each execution is appended, as the time series primitive discovery needs (hand speed,
+direction, raw / convolved / binary touch, touch state, reflex state), to a JSON Lines dataset
+(`core.jsonl_store`): a crash loses at most the trial in flight and a rerun resumes.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from affordance_ros.core.discovery import DiscoveryConfig, ExecutionSeries, discover_primitives
+from affordance_ros.core.jsonl_store import JsonlWriter, read_jsonl
+
+DATASET_FORMAT = "affordance_ros/phase1_executions"
+DATASET_VERSION = 1
+HAND_CODES = {"open": 0, "clenched": 1}
+
+
+@dataclass(frozen=True)
+class Phase1Config:
+    """One Phase I experiment (`config/explorer.yaml`, section phase1)."""
+
+    seed: int = 0
+    open_trials: int = 300  # swing-hand executions with the hand open
+    clenched_trials: int = 100  # ... and with a clenched fist
+    min_speed: float = 0.0  # [m/s] V ~ U[min_speed, max_speed]
+    max_speed: float = 0.70
+    alpha: float = 0.0  # [rad] approach azimuth (Phase I swings along one direction)
+    reflex_disable_probability: float = 0.3  # share of trials whose reflex is switched off
+    position_jitter: float = 0.005  # [m] object placement error, x and y
+    yaw_jitter: float = 0.05  # [rad] object orientation error
+
+    def __post_init__(self):
+        if self.open_trials < 0 or self.clenched_trials < 0:
+            raise ValueError("trial counts must be >= 0")
+        if not 0 <= self.min_speed <= self.max_speed:
+            raise ValueError("need 0 <= min_speed <= max_speed")
+        if not 0 <= self.reflex_disable_probability <= 1:
+            raise ValueError("reflex_disable_probability must be in [0, 1]")
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> Phase1Config:
+        values = dict(values or {})
+        unknown = set(values) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown Phase I settings: {sorted(unknown)}")
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """What one Phase I trial does; a pure function of (config, hand state, index)."""
+
+    hand_state: str
+    index: int
+    speed: float  # V [m/s]
+    alpha: float  # [rad]
+    disable_reflex: bool
+    disable_fraction: float  # moment of the swing (reach start .. withdraw end) in [0, 1]
+    object_seed: int  # placement jitter of the object
+
+    @property
+    def execution_id(self) -> int:
+        """Unique over one run: open trials 1.., clenched trials 100001.."""
+        return 1 + self.index + 100000 * HAND_CODES[self.hand_state]
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return (self.hand_state, self.index)
+
+
+def trial_spec(config: Phase1Config, hand_state: str, index: int) -> TrialSpec:
+    rng = np.random.default_rng([int(config.seed), HAND_CODES[hand_state], int(index)])
+    speed = float(rng.uniform(config.min_speed, config.max_speed))
+    disable = bool(rng.random() < config.reflex_disable_probability)
+    fraction = float(rng.uniform(0.0, 1.0))
+    object_seed = int(rng.integers(0, 2**31 - 1))
+    return TrialSpec(hand_state, int(index), speed, float(config.alpha), disable,
+                     fraction if disable else -1.0, object_seed)
+
+
+def trial_specs(config: Phase1Config) -> list[TrialSpec]:
+    """All trials of a run: the open-hand ones, then the clenched ones."""
+    return ([trial_spec(config, "open", i) for i in range(config.open_trials)]
+            + [trial_spec(config, "clenched", i) for i in range(config.clenched_trials)])
+
+
+def swing_disable_time(phases: Sequence, fraction: float) -> float:
+    """Reflex-disable moment [s from the plan start] at `fraction` of the swing proper
+    (reach start .. withdraw end); < 0 (never) for a negative fraction. `phases` are the
+    plan's phases (objects with name / start / end)."""
+    if fraction < 0:
+        return -1.0
+    by_name = {p.name: p for p in phases}
+    start, end = by_name["reach"].start, by_name["withdraw"].end
+    return float(start + min(max(fraction, 0.0), 1.0) * (end - start))
+
+
+def series_from_record(spec: TrialSpec, record) -> ExecutionSeries:
+    """The discovery input of one batch execution (an ExecutionRecord)."""
+    return ExecutionSeries(
+        spec.execution_id, spec.hand_state, np.asarray(record.t, float),
+        np.asarray(record.palm_speed, float), np.asarray(record.direction, int),
+        np.asarray(record.binary, bool), np.asarray(record.reflex_enabled, bool),
+        {"V": spec.speed, "alpha": spec.alpha})
+
+
+def execution_record_dict(spec: TrialSpec, series: ExecutionSeries, *, raw=None, convolved=None,
+                          touch_state=None, outcome: dict | None = None) -> dict:
+    """One dataset line: the trial, the discovery series and the extra touch channels."""
+    d = {"hand_state": spec.hand_state, "index": spec.index, "spec": asdict(spec),
+         "series": _compact(series.to_dict()), "outcome": outcome or {}}
+    for name, arr in (("raw", raw), ("convolved", convolved), ("touch_state", touch_state)):
+        if arr is not None:
+            a = np.asarray(arr)
+            d[name] = a.astype(int).tolist() if name == "touch_state" else _round(a)
+    return d
+
+
+def _round(a) -> list:
+    return [round(float(v), 6) for v in np.asarray(a, float)]
+
+
+def _compact(d: dict) -> dict:
+    for k in ("t", "speed"):
+        d[k] = _round(d[k])
+    d["binary"] = [int(b) for b in d["binary"]]
+    d["reflex"] = [int(b) for b in d["reflex"]]
+    return d
+
+
+def dataset_header(config: Phase1Config, source: str) -> dict:
+    return {"format": DATASET_FORMAT, "version": DATASET_VERSION, "config": asdict(config),
+            "source": source}
+
+
+@dataclass
+class Phase1Dataset:
+    config: Phase1Config
+    records: list[dict]
+    problems: list[str] = field(default_factory=list)
+
+    def executions(self) -> list[ExecutionSeries]:
+        out = []
+        for r in sorted(self.records, key=lambda r: (HAND_CODES[r["hand_state"]], r["index"])):
+            s = dict(r["series"])
+            out.append(ExecutionSeries.from_dict(s))
+        return out
+
+
+def load_phase1_dataset(path: str | Path) -> Phase1Dataset:
+    contents = read_jsonl(path, DATASET_FORMAT)
+    if contents.header.get("version") != DATASET_VERSION:
+        raise ValueError(f"{path}: dataset version {contents.header.get('version')} "
+                         f"(this code reads {DATASET_VERSION})")
+    cfg = Phase1Config.from_dict(contents.header.get("config"))
+    # A trial re-run after a crash may appear twice; the last one counts.
+    unique = {(r["hand_state"], r["index"]): r for r in contents.records}
+    return Phase1Dataset(cfg, list(unique.values()), contents.problems)
+
+
+# --- in-process batch mode --------------------------------------------------------------------
+
+_WORKER_CELL = None
+
+
+def _worker_init(sim_config, motion_config):
+    global _WORKER_CELL, _WORKER_MOTION
+    from affordance_ros.core.sim import SimCell
+
+    _WORKER_CELL = SimCell(sim_config)
+    _WORKER_MOTION = motion_config
+
+
+def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Config | None = None
+                    ) -> dict:
+    """Execute one trial on an in-process SimCell; return its dataset record."""
+    from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
+    from affordance_ros.core.motion.swing_hand import plan_swing_hand
+
+    cfg = config or Phase1Config()
+    mcfg = motion_config or MotionConfig()
+    disable_time = -1.0
+    if spec.disable_reflex:
+        # The disable moment depends on the plan's phase timing, which V decides.
+        plan = plan_swing_hand(cell.kinematics, spec.speed, spec.alpha, spec.hand_state
+                               == "clenched", config=mcfg)
+        disable_time = swing_disable_time(plan.phases, spec.disable_fraction)
+    rec = run_swing_hand_trial(cell, spec.speed, spec.alpha, spec.hand_state == "clenched",
+                               reflex_disable_time=disable_time, config=mcfg,
+                               seed=spec.object_seed, jitter=cfg.position_jitter,
+                               yaw_jitter=cfg.yaw_jitter)
+    series = series_from_record(spec, rec)
+    outcome = {"touch_segments": [s.state.name for s in rec.touch_segments()],
+               "reflex_triggered_at": rec.trigger_time, "reflex_disabled_at": rec.disable_time,
+               "object_status": rec.final_status(0),
+               "object_displacement": _round(rec.object_displacement(0))}
+    return execution_record_dict(spec, series, raw=rec.raw, convolved=rec.convolved,
+                                 touch_state=rec.touch_state, outcome=outcome)
+
+
+def _worker_run(args):
+    spec, cfg = args
+    return run_batch_trial(_WORKER_CELL, spec, _WORKER_MOTION, cfg)
+
+
+@dataclass
+class BatchResult:
+    dataset: Path
+    executed: int  # trials run now
+    skipped: int  # trials already in the dataset (resumed)
+    wall_time: float  # [s]
+
+    @property
+    def executions_per_minute(self) -> float:
+        return 60.0 * self.executed / self.wall_time if self.wall_time > 0 else float("nan")
+
+
+def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int = 1,
+                     sim_config=None, motion_config=None,
+                     progress: Callable[[Iterable, int], Iterable] | None = None,
+                     specs: list[TrialSpec] | None = None) -> BatchResult:
+    """Run (or resume) a Phase I exploration in-process, appending to `dataset`.
+
+    `workers` > 1 runs trials in that many processes, one PyBullet world each; the records do
+    not depend on the worker count (every trial is seeded from its spec). `progress(iterable,
+    total)` wraps the result stream (e.g. a tqdm bar)."""
+    from affordance_ros.core.motion import MotionConfig
+    from affordance_ros.core.sim import SimCell, SimCellConfig
+
+    sim_config = sim_config or SimCellConfig()
+    motion_config = motion_config or MotionConfig()
+    writer = JsonlWriter(dataset, dataset_header(config, "batch"), match_keys=("format",
+                                                                                "version",
+                                                                                "config"))
+    done = {(r["hand_state"], r["index"]) for r in writer.existing}
+    todo = [s for s in (specs if specs is not None else trial_specs(config))
+            if s.key not in done]
+    t0 = time.perf_counter()
+    try:
+        if workers <= 1:
+            cell = SimCell(sim_config)
+            try:
+                results = (run_batch_trial(cell, s, motion_config, config) for s in todo)
+                for rec in (progress(results, len(todo)) if progress else results):
+                    writer.append(rec)
+            finally:
+                cell.close()
+        else:
+            # fork, not spawn: the ROS wheels' .pth bootstrapper re-executes a spawned
+            # interpreter, which loses the pool's pipe. The parent holds no PyBullet client.
+            ctx = mp.get_context("fork")
+            with ctx.Pool(workers, initializer=_worker_init,
+                          initargs=(sim_config, motion_config)) as pool:
+                results = pool.imap(_worker_run, [(s, config) for s in todo], chunksize=1)
+                for rec in (progress(results, len(todo)) if progress else results):
+                    writer.append(rec)
+    finally:
+        writer.close()
+    return BatchResult(Path(dataset), len(todo), len(done), time.perf_counter() - t0)
+
+
+def discover_from_dataset(path: str | Path, discovery: DiscoveryConfig | None = None):
+    ds = load_phase1_dataset(path)
+    return discover_primitives(ds.executions(), discovery), ds
+
+
+def with_counts(config: Phase1Config, open_trials: int, clenched_trials: int) -> Phase1Config:
+    return replace(config, open_trials=int(open_trials), clenched_trials=int(clenched_trials))
+
+
+def finite_or_none(x) -> float | None:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
