@@ -13,6 +13,8 @@ NODES = {
     "sim_bridge": "affordance_ros.nodes.sim_bridge:main",
     "motion_controller": "affordance_ros.nodes.motion_controller:main",
     "range_features": "affordance_ros.nodes.range_features:main",
+    "primitive_discovery": "affordance_ros.nodes.primitive_discovery:main",
+    "explorer": "affordance_ros.nodes.explorer:main",
     "affordance_learner": "affordance_ros.nodes.affordance_learner:main",
     "standin_driver": "affordance_ros.nodes.standin_driver:main",
     "session_recorder": "affordance_ros.nodes.session_recorder:main",

@@ -91,3 +91,46 @@ def camera_info_intrinsics(msg) -> tuple[float, float, float, float, int, int]:
     if msg.width <= 0 or msg.height <= 0:
         raise ConversionError(f"camera_info has no image size ({msg.width}x{msg.height})")
     return float(fx), float(fy), float(cx), float(cy), int(msg.width), int(msg.height)
+
+
+# --- behaviour primitives (core.discovery.Primitive <-> BehaviorPrimitive) -------------------
+
+_TOUCH_CODES = {"off": 0, "on": 1, "onf": 2}
+_DIRECTION_CODES = {"towards_object": 1, "towards_self": 2}
+
+
+def primitive_to_msg(p):
+    from affordance_interfaces.msg import BehaviorPrimitive, VelocityRange
+
+    return BehaviorPrimitive(
+        name=p.name, label=p.label, parent_behavior=p.parent_behavior,
+        hand_state=BehaviorPrimitive.HAND_CLENCHED if p.hand_state == "clenched"
+        else BehaviorPrimitive.HAND_OPEN,
+        initial_touch=_TOUCH_CODES[p.initial_touch], final_touch=_TOUCH_CODES[p.final_touch],
+        reflex=bool(p.reflex), direction=_DIRECTION_CODES[p.direction],
+        initial_velocity=VelocityRange(low=float(p.initial_velocity[0]),
+                                       high=float(p.initial_velocity[1])),
+        final_velocity=VelocityRange(low=float(p.final_velocity[0]),
+                                     high=float(p.final_velocity[1])),
+        parent_speed=VelocityRange(low=float(p.parent_speed[0]), high=float(p.parent_speed[1])),
+        parent_speed_median=float(p.parent_speed_median),
+        segment_count=int(p.segment_count), execution_count=int(p.execution_count))
+
+
+def primitive_from_msg(m):
+    """A core Primitive from a BehaviorPrimitive; ValueError on unknown codes."""
+    from affordance_ros.core.discovery import Primitive
+
+    touch = {v: k for k, v in _TOUCH_CODES.items()}
+    direction = {v: k for k, v in _DIRECTION_CODES.items()}
+    if m.initial_touch not in touch or m.final_touch not in touch:
+        raise ValueError(f"primitive {m.name!r}: unknown touch state code")
+    if m.direction not in direction:
+        raise ValueError(f"primitive {m.name!r}: unknown direction code {m.direction}")
+    return Primitive(
+        m.name, "clenched" if m.hand_state == m.HAND_CLENCHED else "open",
+        touch[m.initial_touch], touch[m.final_touch], bool(m.reflex), direction[m.direction],
+        (m.initial_velocity.low, m.initial_velocity.high),
+        (m.final_velocity.low, m.final_velocity.high), int(m.segment_count),
+        int(m.execution_count), m.label, (m.parent_speed.low, m.parent_speed.high),
+        float(m.parent_speed_median), m.parent_behavior or "swing_hand")

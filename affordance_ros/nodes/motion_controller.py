@@ -1,16 +1,18 @@
 """motion_controller: swing-hand (minimum-jerk reach and pull-back) + the palmar grasp reflex,
 as the action server ~/execute_behavior (affordance_interfaces/ExecuteBehavior).
 
-Per goal: plan with core.motion.plan_swing_hand from the current arm configuration, send the
-plan as one JointTrajectory on /arm_controller/joint_trajectory, then run the GraspReflex on
-every /tactile/signal sample and stream its hand targets on /hand_controller/commands. The
-palm's Cartesian velocity (from /joint_states through the arm's Jacobian) and the reflex state
-go out on /hand/state; life-cycle events on /behaviors/events. With use_sim_time the node runs
-on the bridge's /clock.
+Per goal: plan with core.motion.plan_swing_hand (or, for a discovered primitive named in
+/behaviors/primitives or the `primitives_file`, core.motion.plan_primitive) from the current
+arm configuration, send the plan as one JointTrajectory on /arm_controller/joint_trajectory,
+then run the GraspReflex on every /tactile/signal sample and stream its hand targets on
+/hand_controller/commands. The palm's Cartesian velocity (from /joint_states through the
+arm's Jacobian) and the reflex state go out on /hand/state; life-cycle events on
+/behaviors/events. With use_sim_time the node runs on the bridge's /clock.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import threading
@@ -27,24 +29,35 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from affordance_interfaces.action import ExecuteBehavior
-from affordance_interfaces.msg import BehaviorEvent, HandState, TouchSignal
+from affordance_interfaces.msg import (
+    BehaviorEvent,
+    BehaviorPrimitiveArray,
+    HandState,
+    TouchSignal,
+)
+from affordance_ros.core.discovery import load_primitives
 from affordance_ros.core.hand_model import ARM_JOINT_NAMES, HAND_JOINT_NAMES
 from affordance_ros.core.motion import (
     ArmKinematics,
     GraspReflex,
     MotionConfig,
     PlanningError,
+    hand_closure,
     plan_swing_hand,
 )
+from affordance_ros.core.motion.primitives import plan_primitive
+from affordance_ros.core.phase1 import swing_disable_time
 from affordance_ros.core.sim.config import SimCellConfig
 from affordance_ros.core.tactile import TouchSample, TouchState
 from affordance_ros.nodes.common import (
     declare_config,
+    latched_qos,
     run_node,
     sec_to_stamp,
     stamp_to_sec,
     stream_qos,
 )
+from affordance_ros.nodes.conversions import primitive_from_msg
 
 SWING_HAND = "swing_hand"
 
@@ -52,8 +65,10 @@ SWING_HAND = "swing_hand"
 class Execution:
     """The goal in flight: its plan, its reflex and its clock."""
 
-    def __init__(self, execution_id: int, plan, reflex: GraspReflex, start: float, handle):
+    def __init__(self, execution_id: int, plan, reflex: GraspReflex, start: float, handle,
+                 parameters=()):
         self.id = execution_id
+        self.parameters = [float(v) for v in parameters]  # as in the goal
         self.plan = plan
         self.reflex = reflex
         self.start = start
@@ -76,6 +91,9 @@ class MotionController(Node):
         self.base_frame = p("base_frame", "base_link").value
         self.joint_state_timeout = float(p("joint_state_timeout", 10.0).value)  # [s wall]
         self.start_lead = float(p("start_lead", 0.1).value)  # [s] trajectory stamp - now
+        # A hand this closed at the start of a towards-self primitive holds something.
+        self.holding_closure = float(p("holding_closure", 0.2).value)
+        primitives_file = p("primitives_file", "").value
         self.kinematics = (ArmKinematics(urdf_file) if urdf_file
                            else ArmKinematics.from_sim_config(SimCellConfig()))
 
@@ -89,6 +107,12 @@ class MotionController(Node):
         self.palm_velocity = np.zeros(3)
         self._arm_index = self._hand_index = None
         self._names_seen: list[str] = []
+        self.primitives = {}  # name -> core.discovery.Primitive
+        if primitives_file:
+            try:
+                self.set_primitives(load_primitives(primitives_file), primitives_file)
+            except ValueError as exc:
+                self.get_logger().error(str(exc))
 
         qos = stream_qos(100)
         self.traj_pub = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory",
@@ -100,6 +124,8 @@ class MotionController(Node):
                                                stream_qos(100))
         self.create_subscription(JointState, "/joint_states", self.on_joint_states, qos)
         self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, qos)
+        self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
+                                 self.on_primitives, latched_qos())
         self.action_server = ActionServer(
             self, ExecuteBehavior, "~/execute_behavior", execute_callback=self.execute,
             goal_callback=self.on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT)
@@ -107,6 +133,21 @@ class MotionController(Node):
         self.get_logger().info(
             f"swing_hand ready: omega {self.config.closing_speed} rad/s, "
             f"V <= {self.config.max_speed} m/s")
+
+    # ------------------------------------------------------------------ primitives
+    def on_primitives(self, msg: BehaviorPrimitiveArray) -> None:
+        prims = []
+        for m in msg.primitives:
+            try:
+                prims.append(primitive_from_msg(m))
+            except ValueError as exc:
+                self.get_logger().error(f"/behaviors/primitives: {exc}")
+        self.set_primitives(prims, "/behaviors/primitives")
+
+    def set_primitives(self, prims, source: str) -> None:
+        self.primitives = {p.name: p for p in prims}
+        names = ", ".join(f"{p.name}" + (f" ({p.label})" if p.label else "") for p in prims)
+        self.get_logger().info(f"{len(prims)} primitives from {source}: {names}")
 
     # ------------------------------------------------------------------ sensing
     def on_joint_states(self, msg: JointState) -> None:
@@ -185,27 +226,55 @@ class MotionController(Node):
             result.success, result.summary = False, reason
             return result
 
-        if goal.behavior != SWING_HAND:
-            return fail(f"unknown behaviour '{goal.behavior}' (known: {SWING_HAND})")
+        primitive = self.primitives.get(goal.behavior)
+        if goal.behavior != SWING_HAND and primitive is None:
+            known = ", ".join([SWING_HAND, *sorted(self.primitives)])
+            return fail(f"unknown behaviour '{goal.behavior}' (known: {known})")
         params = list(goal.parameters)
-        if len(params) not in (1, 2):
+        if primitive is None and len(params) not in (1, 2):
             return fail(f"{SWING_HAND} takes parameters [V (m/s), alpha (rad)], got "
                         f"{len(params)} values")
-        speed, alpha = params[0], (params[1] if len(params) == 2 else 0.0)
-        if not all(math.isfinite(v) for v in (speed, alpha, goal.reflex_disable_time)):
+        if primitive is not None and len(params) > 2:
+            return fail(f"primitive {goal.behavior} takes parameters [alpha (rad)] or "
+                        f"[alpha, V (m/s)], got {len(params)} values")
+        if not all(math.isfinite(v) for v in (*params, goal.reflex_disable_time,
+                                               goal.reflex_disable_fraction)):
             return fail("parameters must be finite")
-        if goal.disable_reflex and goal.reflex_disable_time < 0:
+        use_fraction = goal.disable_reflex and goal.reflex_disable_fraction >= 0
+        if use_fraction and (primitive is not None or goal.reflex_disable_fraction > 1):
+            return fail("reflex_disable_fraction must be in [0, 1] and applies to "
+                        f"{SWING_HAND} only")
+        if goal.disable_reflex and not use_fraction and goal.reflex_disable_time < 0:
             return fail(f"reflex_disable_time must be >= 0, got {goal.reflex_disable_time}")
-        disable_time = goal.reflex_disable_time if goal.disable_reflex else -1.0
+        disable_time = (goal.reflex_disable_time if goal.disable_reflex and not use_fraction
+                        else -1.0)
         if not await self.wait_for_joint_states():
             return fail(f"no /joint_states within {self.joint_state_timeout:.0f} s")
         if self.execution is not None:
             return fail("another behaviour is executing")
+        holding = None
         try:
-            plan = plan_swing_hand(self.kinematics, speed, alpha, goal.hand_clenched,
-                                   disable_time, self.config, start_configuration=self.q_arm)
+            if primitive is None:
+                speed, alpha = params[0], (params[1] if len(params) == 2 else 0.0)
+                plan = plan_swing_hand(self.kinematics, speed, alpha, goal.hand_clenched,
+                                       disable_time, self.config,
+                                       start_configuration=self.q_arm)
+                if use_fraction:
+                    plan = dataclasses.replace(plan, reflex_disable_time=swing_disable_time(
+                        plan.phases, goal.reflex_disable_fraction))
+            else:
+                alpha = params[0] if params else 0.0
+                plan = plan_primitive(self.kinematics, primitive, alpha,
+                                      params[1] if len(params) == 2 else None, self.config,
+                                      start_configuration=self.q_arm)
+                if goal.disable_reflex:
+                    plan = dataclasses.replace(plan, reflex_disable_time=disable_time)
+                if (primitive.direction == "towards_self" and self.q_hand is not None
+                        and hand_closure(self.q_hand) > self.holding_closure):
+                    holding = self.q_hand.copy()
         except PlanningError as exc:
             return fail(str(exc))
+        disable_time = plan.reflex_disable_time
 
         execution_id = goal.execution_id or self.next_id
         self.next_id = max(self.next_id, execution_id) + 1
@@ -214,8 +283,8 @@ class MotionController(Node):
         await self.sleep_wall(0.02)
         start = self.now() + self.start_lead
         reflex = GraspReflex(self.config)
-        reflex.reset(goal.hand_clenched, disable_time, start_time=start)
-        ex = Execution(execution_id, plan, reflex, start, handle)
+        reflex.reset(plan.hand_clenched, disable_time, start_time=start, holding=holding)
+        ex = Execution(execution_id, plan, reflex, start, handle, params)
         with self.lock:
             self.execution = ex
         self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in reflex.targets]))
@@ -263,7 +332,7 @@ class MotionController(Node):
             ex.handle.succeed()
             status = ex.reflex.status()
             result.success = True
-            result.summary = (f"{SWING_HAND} done in {result.duration:.2f} s: final touch "
+            result.summary = (f"{ex.plan.behavior} done in {result.duration:.2f} s: final touch "
                               f"{TouchState(result.final_touch_state).name}, reflex "
                               f"{'triggered' if status.triggered else 'not triggered'}"
                               f"{', disabled' if not status.enabled else ''}")
@@ -316,7 +385,7 @@ class MotionController(Node):
                       detail: str = "") -> None:
         msg = BehaviorEvent(execution_id=ex.id, behavior=ex.plan.behavior, event=event,
                             phase=phase, detail=detail,
-                            parameters=[float(ex.plan.speed), float(ex.plan.alpha)],
+                            parameters=ex.parameters,
                             hand_clenched=bool(ex.plan.hand_clenched))
         msg.header.stamp = sec_to_stamp(self.now())
         self.event_pub.publish(msg)

@@ -220,7 +220,7 @@ class SimBridge(Node):
             position = orientation = None
             if request.use_pose:
                 pp, po = request.pose.position, request.pose.orientation
-                position = (pp.x, pp.y, pp.z)
+                position = (pp.x, pp.y) if request.rest_on_table else (pp.x, pp.y, pp.z)
                 orientation = (po.x, po.y, po.z, po.w)
                 if not all(math.isfinite(v) for v in (*position, *orientation)):
                     raise ValueError("pose has non-finite values")

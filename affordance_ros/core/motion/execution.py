@@ -208,6 +208,14 @@ DEFAULT_TRIAL_OBJECT = TrialObject()
 (the design's grasp-physics study object)."""
 
 
+def placement_jitter(seed: int, jitter: float, yaw_jitter: float) -> tuple[float, float, float]:
+    """(dx, dy [m], yaw [rad]) of a trial object's placement error, from its seed (the same
+    numbers in batch trials and in the explorer node)."""
+    rng = np.random.default_rng([int(seed), 7])
+    dx, dy = rng.uniform(-jitter, jitter, 2)
+    return float(dx), float(dy), float(rng.uniform(-yaw_jitter, yaw_jitter))
+
+
 def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: bool = False,
                          reflex_disable_time: float = -1.0,
                          reflex_disable_phase: tuple[str, float] | None = None,
@@ -223,9 +231,7 @@ def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: 
     posture (open / fist) in free space; with config.prepare_duration == 0 the arm is also
     teleported to the swing's start pose."""
     cfg = config or MotionConfig()
-    rng = np.random.default_rng([int(seed), 7])
-    dx, dy = rng.uniform(-jitter, jitter, 2)
-    yaw = rng.uniform(-yaw_jitter, yaw_jitter)
+    dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)
     cell.reset()
     spot = np.asarray(cell.config.object_spot, float)
     cell.spawn_object(obj.shape, obj.dimensions, position=spot + [dx, dy],

@@ -70,9 +70,11 @@ class GraspReflex:
         self.reset()
 
     def reset(self, hand_clenched: bool = False, disable_time: float = -1.0,
-              start_time: float = 0.0) -> None:
+              start_time: float = 0.0, holding: Sequence[float] | None = None) -> None:
         """Start a new execution at absolute time `start_time` [s]; `disable_time` [s after
-        start_time] schedules the disabling, < 0 = never."""
+        start_time] schedules the disabling, < 0 = never. `holding` = the measured hand
+        positions of a hand that already closed on something (a primitive continuing after a
+        grasp): the reflex starts fired, from there, so it keeps the grip while enabled."""
         if not math.isfinite(disable_time) or not math.isfinite(start_time):
             raise ValueError("disable_time and start_time must be finite")
         self.hand_clenched = bool(hand_clenched)
@@ -84,6 +86,9 @@ class GraspReflex:
         self._disable_time: float | None = None
         self._last_t: float | None = None
         self._cmd = (FIST_POSITIONS if self.hand_clenched else OPEN_POSITIONS).copy()
+        if holding is not None and not self.hand_clenched:
+            self._cmd = np.clip(np.asarray(holding, float), OPEN_POSITIONS, FIST_POSITIONS)
+            self._triggered, self._trigger_time = True, 0.0
 
     # ------------------------------------------------------------------ state
     @property

@@ -1,0 +1,34 @@
+# Experiment orchestrator (affordance_ros explorer). Phase I settings (phase1.*) equal
+# affordance_ros.core.phase1.Phase1Config; the batch mode (python -m
+# affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
+explorer:
+  ros__parameters:
+    run: phase1                  # phase1 | idle (services only)
+    operator_mode: false         # true on hardware: no sim services, an operator places objects
+                                 # and calls ~/object_placed before every trial
+    exit_when_done: true
+    output_dir: affordance_output/explorer   # phase1_trials.jsonl (append-only, resumable)
+    trial_limit: 0               # run only the first N trials (0 = all)
+    phase1:
+      seed: 0
+      open_trials: 300           # swing-hand executions with the hand open ...
+      clenched_trials: 100       # ... and with a clenched fist
+      min_speed: 0.0             # [m/s] V ~ U[min_speed, max_speed]
+      max_speed: 0.7
+      alpha: 0.0                 # [rad] approach azimuth of Phase I
+      reflex_disable_probability: 0.3   # trials whose reflex is disabled at a random moment
+      position_jitter: 0.005     # [m] object placement error (x, y)
+      yaw_jitter: 0.05           # [rad]
+    trial_object:                # the small object of Phase I
+      shape: box
+      dimensions: [0.05, 0.05, 0.07]   # [m]
+      mass: 0.2                  # [kg]
+    object_spot: [0.65, 0.0]     # [m] x, y of the fixed reachable spot (robot base frame)
+    settle_time: 0.3             # [s wall] after spawning, before the swing
+    action_timeout: 60.0         # [s wall] per execution
+    service_timeout: 10.0        # [s wall]
+    discovery_timeout: 300.0     # [s wall] discovery + report
+    sim_bridge: /sim_bridge      # prefix of the sim-only services (~/reset, ~/spawn_object)
+    tactile_reset_service: /tactile_preprocessor/reset
+    discovery_service: /primitive_discovery/run_discovery
+    behavior_action: /motion_controller/execute_behavior
