@@ -242,7 +242,8 @@ def test_playback_into_range_features_reproduces_the_objects(launch, probe, shar
               "/camera/pose", "/perception/objects"]
     rec = recorder(launch, tmp_path, "camera", topics=topics)
     wait_recording(probe, rec, topics)
-    probe.wait_until(lambda: sum(1 for m in live if m.objects) >= 12, 30.0, "12 frames")
+    before = len(live)
+    probe.wait_until(lambda: len(live) >= before + 12, 30.0, "12 frames while recording")
     rec.stop()
     features.stop()
     bridge.stop()
@@ -255,7 +256,7 @@ def test_playback_into_range_features_reproduces_the_objects(launch, probe, shar
         & set(recorded["/camera/camera_info"])
     # the first frame may come before range_features has the latched camera pose
     expected = sorted(complete & set(recorded["/perception/objects"]))[1:]
-    assert len(expected) >= 8
+    assert len(expected) >= 10
 
     replay_features = launch("range_features", params_files=[config / "range_features.yaml"],
                              name="range_features_replay")
@@ -267,7 +268,8 @@ def test_playback_into_range_features_reproduces_the_objects(launch, probe, shar
     probe.wait_until(lambda: not player.alive(), 60.0, "the player to finish")
     probe.wait_until(lambda: {stamp_ns(m) for m in replayed} >= set(expected), 10.0,
                      "every recorded frame perceived again")
-    assert player.proc.returncode == 0, player.output()
+    player.stop(check=False)  # it finished on its own
+    assert player.returncode == 0, player.output()
     assert "playing /perception/objects" not in player.output()
     by_stamp = {stamp_ns(m): m for m in replayed}
     for t in expected:
@@ -287,8 +289,8 @@ def test_bad_input_gives_clear_errors(launch, probe, ros_domain, tmp_path):
     from affordance_ros.tools.graph import NodeProcess
 
     # a recorder that cannot import affordance_interfaces: that topic is refused, others go on
-    node = NodeProcess("session_recorder", domain_id=ros_domain, log_dir=tmp_path / "typeless",
-                       parameters={"output_dir": str(tmp_path), "bag_name": "typeless",
+    node = NodeProcess("session_recorder", domain_id=ros_domain, log_dir=tmp_path / "logs",
+                       parameters={"output_dir": str(tmp_path / "out"), "bag_name": "typeless",
                                    "topics": ["/tactile/signal", "/chatter"]})
     node.env["PYTHONPATH"] = os.pathsep.join(
         p for p in node.env["PYTHONPATH"].split(os.pathsep) if "affordance_interfaces" not in p)
@@ -308,7 +310,7 @@ def test_bad_input_gives_clear_errors(launch, probe, ros_domain, tmp_path):
         node.stop()
     out = node.output()
     assert "message type affordance_interfaces/msg/TouchSignal is not installed" in out
-    assert open_bag(tmp_path / "typeless").metadata.message_counts == {"/chatter": 20}
+    assert open_bag(tmp_path / "out" / "typeless").metadata.message_counts == {"/chatter": 20}
 
     # an output directory that cannot be made: a clear fatal error and exit code 1
     blocker = tmp_path / "a_file"
@@ -327,15 +329,15 @@ def test_bad_input_gives_clear_errors(launch, probe, ros_domain, tmp_path):
     assert player.proc.returncode == 1 and "is not an MCAP file" in player.output()
     player.stop(check=False)
 
-    bag_dir = tmp_path / "typeless"
-    data = bytearray((bag_dir / "typeless_0.mcap").read_bytes())
-    start = data.index(b"m0")  # inside the (uncompressed-size-checked) chunk: CRC fails
+    bag_dir = tmp_path / "out" / "typeless"
+    from mcap.reader import make_reader
+
     with open(bag_dir / "typeless_0.mcap", "r+b") as f:
-        f.seek(start - 200 if start > 400 else len(data) // 3)
-        f.write(b"\xde\xad\xbe\xef" * 4)
+        chunk = make_reader(f).get_summary().chunk_indexes[0]
+        f.seek(chunk.chunk_start_offset + chunk.chunk_length - 16)  # inside the chunk's data
+        f.write(b"\xde\xad\xbe\xef" * 2)
     player = launch("session_player", extra_args=[str(bag_dir)])
     probe.wait_until(lambda: not player.alive(), 20.0, "the player to stop")
     assert player.proc.returncode == 1
-    assert "corrupt MCAP data" in player.output() or "is not" in player.output(), \
-        player.output()
+    assert "playback stopped" in player.output() and "corrupt MCAP data" in player.output()
     player.stop(check=False)
