@@ -124,3 +124,35 @@ def test_joint_trajectory_reaches_its_goal(launch, probe, share_dir):
     probe.wait_until(lambda: len(states) > n + 3, 5.0, "joint states after the refusal")
     assert np.allclose(states[-1].position[:7], goal, atol=1e-6)
     driver.assert_alive()
+
+
+def test_swing_hand_runs_unchanged_on_the_standin(launch, probe, share_dir):
+    """motion_controller on wall-clock time against the stand-in: the swing is executed, the
+    palm reaches V (measured from /joint_states velocities), no touch without physics."""
+    from rclpy.action import ActionClient
+
+    from affordance_interfaces.action import ExecuteBehavior
+    from affordance_interfaces.msg import HandState
+    from affordance_ros.nodes.common import stream_qos
+
+    config = share_dir / "config"
+    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
+           parameters={"camera_rate": 0.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
+    controller = launch("motion_controller", params_files=[config / "motion_controller.yaml"])
+    hand_states = probe.collect(HandState, "/hand/state", stream_qos(10000))
+    client = ActionClient(probe.node, ExecuteBehavior, "/motion_controller/execute_behavior")
+    probe.wait_until(client.server_is_ready, 20.0, "execute_behavior server")
+    probe.wait_matched(hand_states, timeout=20.0)
+
+    future = client.send_goal_async(ExecuteBehavior.Goal(behavior="swing_hand",
+                                                         parameters=[0.3, 0.0]))
+    probe.wait_until(future.done, 20.0, "goal response")
+    result = future.result().get_result_async()
+    probe.wait_until(result.done, 60.0, "action result")
+    res = result.result().result
+    assert res.success, res.summary
+    assert res.final_touch_state == 0 and "reflex not triggered" in res.summary  # OFF
+    reach = [h.speed for h in hand_states if h.direction == 1]
+    assert max(reach) == pytest.approx(0.3, abs=0.05)
+    controller.assert_alive()
