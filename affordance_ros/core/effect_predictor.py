@@ -25,6 +25,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,7 +198,9 @@ def search_hyperparameters(x, y, method="coarse_to_fine", c_exponents=(-5, 15),
                                        "gamma": [2.0 ** g for g in g_grid]},
                                  scoring="balanced_accuracy", cv=folds(cv), factor=3,
                                  n_jobs=n_jobs, random_state=rng.randint(2**31 - 1), refit=False)
-        hs.fit(x, y)
+        with warnings.catch_warnings():  # early rounds' small subsets may miss a class
+            warnings.simplefilter("ignore", UserWarning)
+            hs.fit(x, y)
         last = hs.cv_results_["iter"] == hs.n_iterations_ - 1
         table = [(float(np.log2(p["C"])), float(np.log2(p["gamma"])), float(s))
                  for p, s, keep in zip(hs.cv_results_["params"],
