@@ -118,8 +118,14 @@ class Explorer(Node):
         return response
 
     # ------------------------------------------------------------------ Phase I
-    async def start(self):
+    def start(self) -> None:
+        # A plain executor task, not the timer's own coroutine: a suspended coroutine callback
+        # keeps its (mutually exclusive) callback group busy, so the timers that wake it up
+        # could never run.
         self._start_timer.cancel()
+        self.executor.create_task(self.explore)
+
+    async def explore(self):
         try:
             if self.run_mode == "phase1":
                 await self.run_phase1()

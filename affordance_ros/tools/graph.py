@@ -144,6 +144,22 @@ class NodeProcess:
                     f"{self.name} did not exit cleanly (code {self.returncode}):\n{out}")
         return self.returncode
 
+    def wait(self, timeout: float, check: bool = True) -> int:
+        """Wait (bounded) for a node that exits by itself (e.g. the explorer when done); with
+        check, fail unless it exited with code 0 and no traceback."""
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired as exc:
+            raise NodeProcessError(f"{self.name} still running after {timeout:.0f} s:\n"
+                                   f"{self.output()[-4000:]}") from exc
+        self.returncode = self.proc.returncode
+        out = self._final_output = self.output()
+        self._stdout.close()
+        if check and (self.returncode != 0 or "Traceback (most recent call last)" in out):
+            raise NodeProcessError(
+                f"{self.name} did not exit cleanly (code {self.returncode}):\n{out}")
+        return self.returncode
+
     def __enter__(self) -> NodeProcess:
         return self.start()
 

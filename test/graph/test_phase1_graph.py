@@ -1,0 +1,109 @@
+"""Phase I through the real node graph: explorer + sim_bridge + tactile_preprocessor +
+motion_controller + primitive_discovery processes discover the same primitive signatures as
+the batch mode on the same trials, and the discovered grasp and carry primitives execute."""
+
+import json
+
+import pytest
+
+pytestmark = [pytest.mark.graph, pytest.mark.sim]
+
+SIM_TIME = {"use_sim_time": True}
+# Seed 7, 10 open + 3 clenched: 4 slow and 6 fast open swings, reflex disabled in 4 of them.
+# No V falls in 0.18-0.28 m/s, where grasp vs. hit is a race that one physics step of timing
+# difference between the two modes can flip (the threshold itself is measured by
+# scripts/measure_grasp_threshold.py).
+PHASE1 = {"seed": 7, "open_trials": 10, "clenched_trials": 3}
+
+
+def signatures(primitives):
+    return {(p.hand_state, p.initial_touch, p.final_touch, p.reflex, p.direction)
+            for p in primitives}
+
+
+def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, share_dir,
+                                                                tmp_path):
+    from rclpy.action import ActionClient
+    from std_srvs.srv import Trigger
+
+    from affordance_interfaces.action import ExecuteBehavior
+    from affordance_interfaces.msg import BehaviorPrimitiveArray
+    from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
+    from affordance_ros.core.discovery import discover_primitives, load_primitives
+    from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
+    from affordance_ros.nodes.common import latched_qos
+    from affordance_ros.nodes.conversions import primitive_from_msg
+
+    # --- batch mode on the same trials
+    cfg = Phase1Config(**PHASE1)
+    run_phase1_batch(cfg, tmp_path / "batch" / "executions.jsonl", workers=1)
+    batch = discover_primitives(load_phase1_dataset(tmp_path / "batch" /
+                                                    "executions.jsonl").executions())
+    assert any(p.label == "grasp" for p in batch) and any(p.label == "hit" for p in batch)
+
+    # --- the node graph
+    config = share_dir / "config"
+    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
+           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
+           parameters=SIM_TIME)
+    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+           parameters=SIM_TIME)
+    discovery = launch("primitive_discovery",
+                       params_files=[config / "primitive_discovery.yaml"],
+                       parameters={**SIM_TIME, "output_dir": str(tmp_path / "graph")})
+    published = probe.collect(BehaviorPrimitiveArray, "/behaviors/primitives", latched_qos())
+    probe.wait_matched(published, timeout=20.0)
+    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
+                      parameters={"output_dir": str(tmp_path / "explorer"),
+                                  **{f"phase1.{k}": v for k, v in PHASE1.items()}})
+    explorer.wait(timeout=400.0)
+    out = explorer.output()
+    assert "[Phase I 13/13]" in out and "Phase I done" in out, out[-3000:]
+
+    # primitive_discovery stored every execution, published and wrote the primitives
+    probe.wait_until(lambda: len(published) >= 1, 20.0, "/behaviors/primitives")
+    graph = [primitive_from_msg(m) for m in published[-1].primitives]
+    stored = load_phase1_dataset(tmp_path / "graph" / "executions.jsonl")
+    assert len(stored.records) == 13, discovery.output()[-3000:]
+    assert signatures(load_primitives(tmp_path / "graph" / "primitives.json")) == \
+        signatures(graph)
+    assert (tmp_path / "graph" / "table_i.md").read_text().count("| grasp |") == 1
+    assert (tmp_path / "graph" / "figure5_open.png").stat().st_size > 10_000
+    trials = [json.loads(line) for line in
+              (tmp_path / "explorer" / "phase1_trials.jsonl").read_text().splitlines()[1:]]
+    assert len(trials) == 13 and all(t["success"] for t in trials)
+
+    # same trials, same primitive signatures as the batch mode
+    assert signatures(graph) == signatures(batch), (
+        f"graph only: {signatures(graph) - signatures(batch)}, "
+        f"batch only: {signatures(batch) - signatures(graph)}")
+
+    # --- the discovered grasp primitive, executed by motion_controller, encloses the box;
+    # the discovered carry primitive then lifts it out of the table's reach
+    (grasp,) = [p for p in graph if p.label == "grasp"]
+    (carry,) = [p for p in graph if p.label == "carry"]
+    reset = probe.node.create_client(Trigger, "/sim_bridge/reset")
+    spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")
+    truth = probe.node.create_client(GetObjectGroundTruth, "/sim_bridge/object_ground_truth")
+    client = ActionClient(probe.node, ExecuteBehavior, "/motion_controller/execute_behavior")
+    assert probe.call(reset, Trigger.Request(), timeout=20.0).success
+    assert probe.call(spawn, SpawnObject.Request(shape="box", dimensions=[0.05, 0.05, 0.07],
+                                                 mass=0.2), timeout=20.0).success
+    probe.wait_until(client.server_is_ready, 20.0, "execute_behavior server")
+
+    def execute(name):
+        future = client.send_goal_async(ExecuteBehavior.Goal(behavior=name, parameters=[0.0]))
+        probe.wait_until(future.done, 20.0, "goal response")
+        result = future.result().get_result_async()
+        probe.wait_until(result.done, 60.0, f"{name} result")
+        return result.result().result
+
+    res = execute(grasp.name)
+    assert res.success and res.final_touch_state == 1, res.summary  # ON: holding it
+    (before,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    res = execute(carry.name)
+    assert res.success and res.final_touch_state == 1, res.summary
+    (after,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    assert after.status == "in_hand", (res.summary, after)
+    assert after.pose.position.z > before.pose.position.z + 0.1  # lifted with the hand
