@@ -494,11 +494,15 @@ class ObjectTable:
 
     def place(self, shape: str = "", dimensions: Sequence[float] = (),
               position: Sequence[float] | None = None,
-              orientation: Sequence[float] | None = None) -> PlacedObject:
+              orientation: Sequence[float] | None = None,
+              random_orientation: bool = False, clear_existing: bool = False) -> PlacedObject:
         """shape '' = random (weighted box 2000 : cylinder 400 : sphere 400 like the paper);
-        no dimensions = each uniform in [object_size_min, object_size_max]; no position =
-        resting on the table at object_spot; no orientation = identity (axis-aligned; a
-        cylinder stands). Raises ValueError on bad input."""
+        no dimensions = each uniform in [object_size_min, object_size_max]; position None =
+        resting on the table at object_spot, (x, y) = resting on the table there, (x, y, z) =
+        centre exactly there; orientation None = identity (axis-aligned, a cylinder stands),
+        or with random_orientation a random yaw with cylinders lying with p = 0.5 (as the sim
+        spawns). clear_existing: remove the others (only if this one is valid). Raises
+        ValueError on bad input."""
         cfg = self.config
         if not shape:
             shape = SHAPES[int(self.rng.choice(3, p=np.array([2000, 400, 400]) / 2800))]
@@ -508,19 +512,31 @@ class ObjectTable:
             dimensions = self.rng.uniform(cfg.object_size_min, cfg.object_size_max,
                                           _N_DIMS[shape])
         dims = check_object(shape, dimensions)
-        q = np.array([0.0, 0.0, 0.0, 1.0]) if orientation is None else _vector(
-            orientation, 4, "orientation")
+        if orientation is not None:
+            q = _vector(orientation, 4, "orientation")
+        elif random_orientation:
+            yaw = self.rng.uniform(-math.pi, math.pi)
+            r = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0],
+                          [0, 0, 1.0]])
+            if shape == "cylinder" and self.rng.random() < 0.5:
+                r = r @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # lying: Rx(90 deg)
+            q = matrix_to_quaternion(r)
+        else:
+            q = np.array([0.0, 0.0, 0.0, 1.0])
         if np.linalg.norm(q) < 1e-9:
             raise ValueError("orientation is a zero quaternion")
         q = q / np.linalg.norm(q)
-        if position is None:
-            x, y = cfg.object_spot
+        xy = cfg.object_spot if position is None else position
+        if len(xy) == 2:
+            x, y = _vector(xy, 2, "position")
             pos = np.array([x, y, cfg.table_height + half_height(shape, dims,
                                                                  quaternion_to_matrix(q))])
         else:
             pos = _vector(position, 3, "position")
         obj = PlacedObject(self._next_id, shape, dims, pos, q)
         self._next_id += 1
+        if clear_existing:
+            self.objects.clear()
         self.objects.append(obj)
         return obj
 

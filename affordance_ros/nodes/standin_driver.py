@@ -186,13 +186,13 @@ class StandinDriver(Node):
     def on_place(self, request, response):
         try:
             position = orientation = None
-            if request.use_pose:
+            if request.use_pose:  # else: at the spot, random orientation (as the sim spawns)
                 pp, po = request.pose.position, request.pose.orientation
-                position, orientation = (pp.x, pp.y, pp.z), (po.x, po.y, po.z, po.w)
-            if request.clear_existing:
-                self.scene.clear()
+                position = (pp.x, pp.y) if request.rest_on_table else (pp.x, pp.y, pp.z)
+                orientation = (po.x, po.y, po.z, po.w)
             obj = self.scene.place(request.shape, list(request.dimensions), position,
-                                   orientation)
+                                   orientation, random_orientation=not request.use_pose,
+                                   clear_existing=request.clear_existing)
         except ValueError as exc:
             response.success, response.message = False, f"place refused: {exc}"
             self.get_logger().error(response.message)

@@ -221,11 +221,28 @@ def test_place_validation():
     with pytest.raises(ValueError, match="NaN"):
         table.place("sphere", [0.1], position=(0.6, float("inf"), 0.8))
     assert table.objects == []
+    # (x, y): resting on the table there; clear_existing keeps only the new one
+    table.place("box", [0.1, 0.1, 0.1])
+    on = table.place("sphere", [0.2], position=(0.7, 0.1), clear_existing=True)
+    assert table.objects == [on] and np.allclose(on.position, [0.7, 0.1, 0.85])
+    with pytest.raises(ValueError, match="needs 1 dimension"):
+        table.place("sphere", [0.1, 0.1], clear_existing=True)
+    assert table.objects == [on]  # a refused request clears nothing
+    table.clear()
     rnd = [table.place() for _ in range(20)]  # random shapes and sizes, seeded
     assert {o.shape for o in rnd} <= {"box", "cylinder", "sphere"}
     assert all(0.08 <= d <= 0.4 for o in rnd for d in o.dimensions)
     again = [ObjectTable().place() for _ in range(1)]
     assert again[0].dimensions == rnd[0].dimensions
+
+
+def test_random_orientation_rests_on_the_table():
+    table = ObjectTable()
+    cyl = [table.place("cylinder", [0.1, 0.3], random_orientation=True) for _ in range(20)]
+    heights = {round(o.position[2], 6) for o in cyl}
+    assert heights == {0.75 + 0.15, 0.75 + 0.05}  # standing and lying, both on the table
+    yaws = [quaternion_to_matrix(o.orientation)[:2, 0] for o in cyl]
+    assert np.std([math.atan2(v[1], v[0]) for v in yaws]) > 0.5
 
 
 # ---------------------------------------------------------------------------- robot

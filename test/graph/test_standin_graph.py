@@ -43,8 +43,11 @@ def test_range_features_sees_a_placed_box(launch, probe, share_dir):
                    for s in services if s.startswith("/standin_driver/")), services
     assert probe.node.count_publishers("/clock") == 0
 
-    res = probe.call(place, SpawnObject.Request(shape="box", dimensions=[0.12, 0.1, 0.15]),
-                     timeout=10.0)
+    # as the explorer's sim requests look: a pose, set down on the table (z ignored)
+    req = SpawnObject.Request(shape="box", dimensions=[0.12, 0.1, 0.15], use_pose=True,
+                              rest_on_table=True)
+    req.pose.position.x, req.pose.position.z, req.pose.orientation.w = 0.65, 3.0, 1.0
+    res = probe.call(place, req, timeout=10.0)
     assert res.success, res.message
     placed = res.object.pose.position
     assert (placed.x, placed.y) == (0.65, 0.0) and abs(placed.z - 0.825) < 1e-9
