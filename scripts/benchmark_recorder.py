@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -60,6 +61,7 @@ def publisher_main(duration: float) -> int:
             return 1
         time.sleep(0.05)
     time.sleep(0.5)  # let every writer finish matching its reader
+    print("START", flush=True)
     sent = dict.fromkeys(STREAMS, 0)
     start = time.monotonic()
     next_due = dict.fromkeys(STREAMS, start)
@@ -83,6 +85,12 @@ def publisher_main(duration: float) -> int:
     return 0
 
 
+def cpu_seconds(pid: int) -> float:
+    """user + system CPU time of a process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def one_run(duration: float, compression: str, out_dir: Path, index: int) -> dict:
     from affordance_ros.core.recording import open_bag
     from affordance_ros.tools.graph import NodeProcess, isolated_domain
@@ -95,10 +103,16 @@ def one_run(duration: float, compression: str, out_dir: Path, index: int) -> dic
             sys.executable, __file__, "--publisher", "--duration", str(duration)]).start()
         try:
             deadline = time.monotonic() + duration + 60
+            while "START" not in publisher.output():
+                if time.monotonic() > deadline or not publisher.alive():
+                    raise RuntimeError(f"publisher failed:\n{publisher.output()}")
+                time.sleep(0.01)
+            cpu0, wall0 = cpu_seconds(recorder.proc.pid), time.monotonic()
             while "SENT " not in publisher.output():
                 if time.monotonic() > deadline or not publisher.alive():
                     raise RuntimeError(f"publisher failed:\n{publisher.output()}")
                 time.sleep(0.1)
+            cpu = (cpu_seconds(recorder.proc.pid) - cpu0) / (time.monotonic() - wall0)
             time.sleep(1.0)  # the recorder drains its queues
         finally:
             recorder.stop()
@@ -111,7 +125,7 @@ def one_run(duration: float, compression: str, out_dir: Path, index: int) -> dic
         recorded[m.topic] += 1
         size += len(m.data)
     elapsed = report["elapsed"]
-    return {"sent": report["sent"], "recorded": recorded, "elapsed": elapsed,
+    return {"sent": report["sent"], "recorded": recorded, "elapsed": elapsed, "cpu": cpu,
             "msgs_per_s": sum(recorded.values()) / elapsed, "mb_per_s": size / elapsed / 1e6,
             "dropped": {t: report["sent"][t] - recorded[t] for t in STREAMS
                         if report["sent"][t] != recorded[t]}}
@@ -133,10 +147,12 @@ def main() -> int:
             results.append(r)
             print(f"run {i + 1}: {r['msgs_per_s']:.0f} msgs/s, {r['mb_per_s']:.2f} MB/s, "
                   f"{sum(r['recorded'].values())}/{sum(r['sent'].values())} recorded, "
+                  f"recorder CPU {r['cpu'] * 100:.0f} % of a core, "
                   f"dropped: {r['dropped'] or 'none'}", flush=True)
     print(f"median over {len(results)} runs ({args.duration:g} s each, {args.compression}): "
           f"{statistics.median(r['msgs_per_s'] for r in results):.0f} msgs/s, "
-          f"{statistics.median(r['mb_per_s'] for r in results):.2f} MB/s; "
+          f"{statistics.median(r['mb_per_s'] for r in results):.2f} MB/s, recorder CPU "
+          f"{statistics.median(r['cpu'] for r in results) * 100:.0f} % of a core; "
           f"runs with drops: {sum(1 for r in results if r['dropped'])}/{len(results)}")
     return 0
 
