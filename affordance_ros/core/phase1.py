@@ -13,11 +13,10 @@ direction, raw / convolved / binary touch, touch state, reflex state), to a JSON
 
 from __future__ import annotations
 
-import math
 import multiprocessing as mp
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -175,15 +174,12 @@ def load_phase1_dataset(path: str | Path) -> Phase1Dataset:
 
 # --- in-process batch mode --------------------------------------------------------------------
 
-_WORKER_CELL = None
+_WORKER_SETUP = None
 
 
 def _worker_init(sim_config, motion_config):
-    global _WORKER_CELL, _WORKER_MOTION
-    from affordance_ros.core.sim import SimCell
-
-    _WORKER_CELL = SimCell(sim_config)
-    _WORKER_MOTION = motion_config
+    global _WORKER_SETUP
+    _WORKER_SETUP = (sim_config, motion_config)
 
 
 def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Config | None = None
@@ -213,9 +209,20 @@ def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Con
                                  touch_state=rec.touch_state, outcome=outcome)
 
 
+def run_isolated_trial(spec: TrialSpec, sim_config=None, motion_config=None,
+                       config: Phase1Config | None = None) -> dict:
+    """One trial in a fresh PyBullet world (~0.1 s to build): solver warm-start and contact
+    caches left by earlier trials would otherwise make a record depend on the trial order,
+    hence on the worker count."""
+    from affordance_ros.core.sim import SimCell
+
+    with SimCell(sim_config) as cell:
+        return run_batch_trial(cell, spec, motion_config, config)
+
+
 def _worker_run(args):
     spec, cfg = args
-    return run_batch_trial(_WORKER_CELL, spec, _WORKER_MOTION, cfg)
+    return run_isolated_trial(spec, *_WORKER_SETUP, cfg)
 
 
 @dataclass
@@ -240,7 +247,7 @@ def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int 
     not depend on the worker count (every trial is seeded from its spec). `progress(iterable,
     total)` wraps the result stream (e.g. a tqdm bar)."""
     from affordance_ros.core.motion import MotionConfig
-    from affordance_ros.core.sim import SimCell, SimCellConfig
+    from affordance_ros.core.sim import SimCellConfig
 
     sim_config = sim_config or SimCellConfig()
     motion_config = motion_config or MotionConfig()
@@ -253,13 +260,9 @@ def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int 
     t0 = time.perf_counter()
     try:
         if workers <= 1:
-            cell = SimCell(sim_config)
-            try:
-                results = (run_batch_trial(cell, s, motion_config, config) for s in todo)
-                for rec in (progress(results, len(todo)) if progress else results):
-                    writer.append(rec)
-            finally:
-                cell.close()
+            results = (run_isolated_trial(s, sim_config, motion_config, config) for s in todo)
+            for rec in (progress(results, len(todo)) if progress else results):
+                writer.append(rec)
         else:
             # fork, not spawn: the ROS wheels' .pth bootstrapper re-executes a spawned
             # interpreter, which loses the pool's pipe. The parent holds no PyBullet client.
@@ -278,10 +281,3 @@ def discover_from_dataset(path: str | Path, discovery: DiscoveryConfig | None = 
     ds = load_phase1_dataset(path)
     return discover_primitives(ds.executions(), discovery), ds
 
-
-def with_counts(config: Phase1Config, open_trials: int, clenched_trials: int) -> Phase1Config:
-    return replace(config, open_trials=int(open_trials), clenched_trials=int(clenched_trials))
-
-
-def finite_or_none(x) -> float | None:
-    return None if x is None or not math.isfinite(float(x)) else float(x)

@@ -12,6 +12,8 @@ from affordance_ros.core.motion.execution import (
     ExecutionRecord,
     TrialObject,
     execute_swing_hand,
+    placement_jitter,
+    run_primitive_trial,
     run_swing_hand_trial,
 )
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, ReflexStatus, hand_closure
@@ -52,5 +54,7 @@ __all__ = [
     "hand_closure",
     "minimum_jerk",
     "plan_swing_hand",
+    "placement_jitter",
+    "run_primitive_trial",
     "run_swing_hand_trial",
 ]

@@ -97,14 +97,16 @@ class ExecutionRecord:
 def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = None,
                        perception: TouchPerception | None = None, *,
                        teleport_start: bool = False,
-                       hand_max_velocity: float | None = None) -> ExecutionRecord:
+                       hand_max_velocity: float | None = None,
+                       holding: bool = False) -> ExecutionRecord:
     """Run `plan` on `cell` (a SimCell) from now, stepping physics to the plan's end.
 
     The arm must be at plan.start_configuration (`teleport_start=True` teleports arm and hand
     there first: only before contact). `reflex` and `perception` are reset for this execution
     (defaults: new ones with default configs). Hand targets go to the cell with
     max_velocities = `hand_max_velocity` (default: the hand joints' velocity limit), above
-    omega, so the reflex's own ramp sets the closing speed."""
+    omega, so the reflex's own ramp sets the closing speed. `holding`: the hand already
+    closed on something (a primitive after a grasp), the reflex keeps the grip."""
     reflex = reflex or GraspReflex()
     perception = perception or TouchPerception()
     if teleport_start:
@@ -114,7 +116,8 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
             else max(cell.joint_limits[n].velocity for n in HAND_JOINT_NAMES))
     t0 = cell.time
     perception.reset()
-    reflex.reset(plan.hand_clenched, plan.reflex_disable_time, start_time=t0)
+    reflex.reset(plan.hand_clenched, plan.reflex_disable_time, start_time=t0,
+                 holding=cell.joint_state().positions[7:] if holding else None)
     cell.follow_trajectory(plan.joint_names, plan.trajectory_points(), start_time=t0)
     measured = cell.joint_state().positions[7:]
     last_targets = reflex.update(t0, None, measured)
@@ -250,3 +253,33 @@ def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: 
     cell.set_joint_configuration(HAND_JOINT_NAMES, plan.initial_hand_positions)
     cell.step(int(settle_steps))
     return execute_swing_hand(cell, plan, GraspReflex(cfg), TouchPerception())
+
+
+def run_primitive_trial(cell, primitives, alpha: float = 0.0, config: MotionConfig | None = None,
+                        seed: int = 0, jitter: float = 0.005, yaw_jitter: float = 0.05,
+                        obj: TrialObject = DEFAULT_TRIAL_OBJECT, settle_steps: int = 48,
+                        holding_closure: float = 0.2) -> list[ExecutionRecord]:
+    """Execute discovered primitives one after the other (e.g. grasp, then carry) on a fresh
+    cell with `obj` placed as in run_swing_hand_trial; the same planning and hand-over rules
+    as the motion_controller node (a towards-self primitive starting with the hand closed
+    beyond `holding_closure` keeps its grip while the reflex is on)."""
+    from affordance_ros.core.motion.primitives import plan_primitive
+
+    cfg = config or MotionConfig()
+    dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)
+    cell.reset()
+    spot = np.asarray(cell.config.object_spot, float)
+    cell.spawn_object(obj.shape, obj.dimensions, position=spot + [dx, dy],
+                      orientation=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
+                      mass=obj.mass)
+    cell.step(int(settle_steps))
+    records = []
+    for prim in primitives:
+        state = cell.joint_state()
+        plan = plan_primitive(cell.kinematics, prim, alpha, None, cfg,
+                              start_configuration=state.positions[:7])
+        holding = (prim.direction == "towards_self"
+                   and hand_closure(state.positions[7:]) > holding_closure)
+        records.append(execute_swing_hand(cell, plan, GraspReflex(cfg), TouchPerception(),
+                                          holding=holding))
+    return records
