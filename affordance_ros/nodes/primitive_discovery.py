@@ -11,7 +11,6 @@ Figure-5 plots. With `primitives_file` set it publishes that file's primitives a
 from __future__ import annotations
 
 import sys
-from dataclasses import asdict
 from pathlib import Path
 
 from rclpy.node import Node
@@ -27,30 +26,25 @@ from affordance_ros.core.discovery import (
     DiscoveryConfig,
     discover_primitives,
     load_primitives,
-    save_primitives,
     table_report,
+)
+from affordance_ros.core.execution_feed import (
+    execution_record,
+    feed_event,
+    feed_hand_state,
+    feed_touch,
+    write_discovery_outputs,
 )
 from affordance_ros.core.execution_stream import ExecutionAssembler
 from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter
-from affordance_ros.core.phase1 import (
-    Phase1Config,
-    TrialSpec,
-    dataset_header,
-    execution_record_dict,
-    load_phase1_dataset,
-)
-from affordance_ros.core.phase1_report import write_phase1_report
+from affordance_ros.core.phase1 import Phase1Config, dataset_header, load_phase1_dataset
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
     run_node,
-    stamp_to_sec,
     stream_qos,
 )
 from affordance_ros.nodes.conversions import primitive_to_msg
-
-_END_EVENTS = {BehaviorEvent.SUCCEEDED: "succeeded", BehaviorEvent.CANCELED: "canceled",
-               BehaviorEvent.FAILED: "failed"}
 
 
 class PrimitiveDiscovery(Node):
@@ -103,21 +97,15 @@ class PrimitiveDiscovery(Node):
                                f"output {self.output_dir}")
 
     # ------------------------------------------------------------------ streams
+    # (core.execution_feed: the same translation core.offline replays a recording through)
     def on_touch(self, msg: TouchSignal) -> None:
-        self.assembler.on_touch(stamp_to_sec(msg.header.stamp), msg.raw, msg.convolved,
-                                msg.binary, msg.touch_state)
+        feed_touch(self.assembler, msg)
 
     def on_hand(self, msg: HandState) -> None:
-        self.assembler.on_hand_state(stamp_to_sec(msg.header.stamp), msg.execution_id,
-                                     msg.speed, msg.direction, msg.reflex_enabled)
+        feed_hand_state(self.assembler, msg)
 
     def on_event(self, msg: BehaviorEvent) -> None:
-        if msg.event == BehaviorEvent.STARTED:
-            self.assembler.on_started(msg.execution_id, msg.behavior, msg.parameters,
-                                      msg.hand_clenched)
-        elif msg.event in _END_EVENTS:
-            self.assembler.on_ended(msg.execution_id, stamp_to_sec(msg.header.stamp),
-                                    _END_EVENTS[msg.event])
+        feed_event(self.assembler, msg)
 
     def on_poll(self, force: bool = False) -> None:
         for ex in self.assembler.poll(force=force):
@@ -128,17 +116,14 @@ class PrimitiveDiscovery(Node):
     def store(self, ex) -> None:
         s = ex.series
         self.executions.append(s)
-        spec = TrialSpec(s.hand_state, int(s.execution_id), float(s.parameters.get("V", 0.0)),
-                         float(s.parameters.get("alpha", 0.0)), False, -1.0, 0)
         if self.writer is not None:
             try:
-                self.writer.append(execution_record_dict(
-                    spec, s, raw=ex.raw, convolved=ex.convolved, touch_state=ex.touch_state,
-                    outcome={"result": ex.outcome}))
+                self.writer.append(execution_record(ex))
             except OSError as exc:
                 self.get_logger().error(f"cannot append to {self.dataset_path}: {exc}")
         self.get_logger().info(
-            f"execution {s.execution_id} stored ({s.hand_state}, V={spec.speed:.3f}, "
+            f"execution {s.execution_id} stored ({s.hand_state}, "
+            f"V={float(s.parameters.get('V', 0.0)):.3f}, "
             f"{len(s.t)} samples, {ex.outcome}); {len(self.executions)} in all")
         if self.discover_every > 0 and len(self.executions) % self.discover_every == 0:
             self.discover()
@@ -150,11 +135,8 @@ class PrimitiveDiscovery(Node):
         self.publish(primitives, source)
         if self.write_report:
             try:
-                save_primitives(primitives, self.output_dir / "primitives.json",
-                                {"source": source, "executions": len(executions),
-                                 "discovery": asdict(self.discovery_config)})
-                write_phase1_report(primitives, executions, self.output_dir,
-                                    self.discovery_config)
+                write_discovery_outputs(primitives, executions, self.discovery_config,
+                                        self.output_dir, source)
             except OSError as exc:
                 self.get_logger().error(f"cannot write the Phase I report: {exc}")
         self.get_logger().info(f"discovered {len(primitives)} primitives from "
