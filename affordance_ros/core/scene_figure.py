@@ -1,0 +1,99 @@
+"""The report's range-image figure: the depth image (colour map) beside the perception debug
+overlay (objects and their surfaces, paper Algorithm 1) for one frame.
+
+    render_scene_figure(cell, "scene.png")                  # a SimCell scene, as it stands
+    render_range_figure(depth, confidence, intrinsics, "scene.png", camera_pose=pose)
+    demo_scene_figure("scene.png")                          # a fresh cell with a few objects
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from affordance_ros.core.perception import RangeFeatureExtractor
+from affordance_ros.core.perception.debug import debug_image, surface_color
+from affordance_ros.core.perception.features import PerceptionResult
+
+# A few objects of every shape spread over the table (shape, dims [m], (x, y), yaw [rad]).
+DEMO_OBJECTS = (
+    ("box", (0.20, 0.16, 0.14), (0.65, 0.0), math.radians(35)),
+    ("sphere", (0.14,), (0.85, 0.30), 0.0),
+    ("cylinder", (0.10, 0.20), (0.90, -0.15), 0.0),
+    ("box", (0.12, 0.10, 0.10), (0.50, -0.30), 0.3),
+)
+
+
+def render_range_figure(depth, confidence, intrinsics, path: str | Path, *, camera_pose=None,
+                        extractor: RangeFeatureExtractor | None = None, title: str = "",
+                        result: PerceptionResult | None = None) -> PerceptionResult:
+    """Run perception on one frame (unless `result` is given) and write the PNG: left the
+    depth [m] (NaN / no return black), right the debug overlay with each object's id and
+    surface count. Returns the perception result."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    depth = np.asarray(depth, np.float32)
+    if result is None:
+        extractor = extractor or RangeFeatureExtractor()
+        result = extractor.process(depth, confidence, intrinsics, camera_pose)
+    overlay = debug_image(result)[..., ::-1]  # BGR -> RGB
+
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.3))
+    cmap = matplotlib.colormaps["viridis_r"].copy()
+    cmap.set_bad("black")
+    finite = depth[np.isfinite(depth)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    im = axes[0].imshow(np.ma.masked_invalid(depth), cmap=cmap, vmin=lo, vmax=hi,
+                        interpolation="nearest")
+    fig.colorbar(im, ax=axes[0], fraction=0.046, pad=0.03, label="depth [m]")
+    axes[0].set_title(f"range image {depth.shape[1]} x {depth.shape[0]}")
+    axes[1].imshow(overlay, interpolation="nearest")
+    axes[1].set_title(f"{len(result.objects)} object(s): colour = object and surface")
+    for i, obj in enumerate(result.objects):
+        ys, xs = np.nonzero(result.labels == obj.id)
+        if xs.size == 0:
+            continue
+        colour = np.array(surface_color(i, 0)[::-1]) / 255.0
+        axes[1].annotate(f"{obj.id}: {len(obj.surfaces)} surf.", (xs.mean(), ys.min()),
+                         xytext=(0, -4), textcoords="offset points", ha="center",
+                         va="bottom", fontsize=8, color="white",
+                         bbox={"boxstyle": "round,pad=0.2", "fc": colour, "alpha": 0.8})
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title or "Perception (Algorithm 1): range image and detected objects / "
+                 "surfaces", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return result
+
+
+def render_scene_figure(cell, path: str | Path, *, noise: bool = True, use_pose: bool = True,
+                        extractor: RangeFeatureExtractor | None = None, title: str = ""
+                        ) -> PerceptionResult:
+    """Render `cell`'s camera (a SimCell) as it stands and write the figure."""
+    img = cell.render_camera(noise=noise)
+    pose = cell.camera_pose() if use_pose else None
+    return render_range_figure(img.depth, img.confidence, img.intrinsics, path,
+                               camera_pose=pose, extractor=extractor, title=title)
+
+
+def demo_scene_figure(path: str | Path, *, seed: int = 0, objects=DEMO_OBJECTS,
+                      sim_config=None) -> PerceptionResult:
+    """A fresh SimCell with `objects` (shape, dims, (x, y), yaw) settled on the table, then
+    render_scene_figure. About 1 s."""
+    from affordance_ros.core.sim import SimCell
+    from affordance_ros.core.sim.geometry import matrix_to_quaternion, rot_z
+
+    with SimCell(sim_config, seed=seed) as cell:
+        for shape, dims, xy, yaw in objects:
+            cell.spawn_object(shape, dims, position=xy,
+                              orientation=matrix_to_quaternion(rot_z(yaw)))
+        cell.step(120)  # let them settle
+        return render_scene_figure(cell, path)

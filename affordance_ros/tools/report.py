@@ -1,0 +1,561 @@
+"""The run report: Markdown + self-contained HTML, next to the paper's reported values.
+
+    from affordance_ros.tools.report import write_report
+    report = write_report("output/run/report", phase1_dir="output/run/phase1",
+                          phase2_dir="output/run/phase2", scene_png="output/run/scene.png",
+                          config={...}, timings={"phase1": 61.2, ...},
+                          benchmarks="output/benchmarks/benchmarks.json",
+                          predict_checks=[{"object": "box 0.12x0.10x0.15", "predicted":
+                                           "grasped", "outcome": "grasped", "match": True}])
+    print(report.markdown, report.html, report.headline)
+
+    python -m affordance_ros.tools.report --phase1 DIR --phase2 DIR --out DIR
+        [--scene PNG | --demo-scene] [--benchmarks benchmarks.json] [--timings timings.json]
+        [--config run.json|run.yaml] [--predict-checks checks.json]
+
+Inputs (each optional; a missing one gives its section a "not run" line, never an error):
+* phase1_dir: what `phase1_batch` / primitive_discovery write (primitives.json, table_i.csv,
+  figure5_open.png, figure5_clenched.png, executions.jsonl for the grasp/hit threshold);
+* phase2_dir: what `core.affordance_learning.write_reports` writes (summary.md,
+  table2_channels.csv, table3_categories.csv, confusion_matrix.csv/.png, learning_curve.csv/.png);
+* scene_png: a figure from `core.scene_figure` (render_scene_figure / demo_scene_figure);
+* config: any (nested) dict; timings: {stage: seconds} (a value may also be a dict with
+  "seconds" and other fields); benchmarks: benchmarks.json of `scripts/benchmark` (path, its
+  folder, or the loaded dict); predict_checks: [{object, predicted, outcome, match, ...}];
+* paper: overrides of PAPER (the reference values shown beside ours).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import platform
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from affordance_ros.core.report_doc import Doc
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_BENCHMARKS = REPO / "output" / "benchmarks" / "benchmarks.json"
+
+# What the paper reports (Ugur, Sahin & Oztop, IROS 2012), as given in the project brief.
+# A value of None is shown as "not transcribed" rather than guessed.
+PAPER = {
+    "citation": "E. Ugur, E. Sahin, E. Oztop, \"Self-discovery of motor primitives and "
+                "learning grasp affordances\", IROS 2012",
+    # Table I: (label, hand, initial -> final touch, what the paper says about it)
+    "table_i": [
+        ("grasp", "open", "off->on", "palm touch, the reflex closes the hand (slow swing)"),
+        ("carry", "open", "on->on", "object held while the hand moves back"),
+        ("drop", "open", "on->off", "object lost while moving back at high speed"),
+        ("release", "open", "on->off", "reflex disabled: the hand opens"),
+        ("hit", "open", "off->onf", "brief touch (fast swing)"),
+        ("move-hand-1", "open", "onf->off", "moving on after a brief touch"),
+        ("move-hand-2", "open", "off->off", "moving without contact"),
+        ("tap", "clenched", "off->onf", "brief touch with the fist"),
+        ("drag-1", "clenched", "off->on / on->off", "fist pushes the object (towards it)"),
+        ("drag-2", "clenched", "on->on / on->off", "fist in contact moving back"),
+        ("move-hand-1", "clenched", "onf->off", "moving on after a brief touch"),
+        ("move-hand-2", "clenched", "off->off", "moving without contact"),
+    ],
+    "grasp_speed_threshold": 0.22,  # [m/s] slower swings grasp, faster ones hit
+    # Table II: k per attempt (k_max lowered when a category is unpredictable); None = none
+    "table_ii": {"visibility": ("2", 2), "tactile": ("3 -> 2", 2), "position": ("3 -> 2", 2),
+                 "shape": ("none accepted", None)},
+    "table_iii": ["disappeared", "grasped and disappeared", "grasped", "pushed"],
+    "objects": "2000 boxes, 400 cylinders, 400 spheres",
+    "n_train": 2200,
+    "n_test": 600,
+    "prediction_accuracy": None,
+    "perfect_information_gain": 0.05,  # "perfect object information helps by only ~5%"
+}
+
+
+@dataclass
+class Report:
+    out_dir: Path
+    markdown: Path
+    html: Path
+    figures: list[Path] = field(default_factory=list)
+    headline: dict = field(default_factory=dict)  # the summary figures (also at the top)
+    not_run: list[str] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------- inputs
+
+def read_csv_rows(path: Path) -> tuple[list[str], list[list[str]]] | None:
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return (rows[0], rows[1:]) if rows else None
+
+
+def load_benchmarks(benchmarks) -> dict | None:
+    """benchmarks.json (path or folder) or an already loaded dict; None if absent."""
+    if benchmarks is None or isinstance(benchmarks, dict):
+        return benchmarks
+    p = Path(benchmarks)
+    if p.is_dir():
+        p = p / "benchmarks.json"
+    if not p.is_file():
+        return None
+    try:
+        return json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        return {"error": f"cannot read {p}: {exc}"}
+
+
+def grasp_threshold(dataset_path: Path) -> dict | None:
+    """Grasp / no-grasp split of the open-hand, reflex-enabled Phase I trials: the speed V
+    that best separates "object in the hand at the end" (slow) from the rest (a one-split
+    decision stump); with the bracketing speeds, the errors and the counts."""
+    if not dataset_path.is_file():
+        return None
+    from affordance_ros.core.phase1 import load_phase1_dataset
+
+    try:
+        ds = load_phase1_dataset(dataset_path)
+    except (ValueError, OSError):
+        return None
+    pts = sorted((float(r["spec"]["speed"]), r.get("outcome", {}).get("object_status")
+                  == "in_hand") for r in ds.records
+                 if r["hand_state"] == "open" and not r["spec"]["disable_reflex"])
+    if len(pts) < 2 or all(g for _, g in pts) or not any(g for _, g in pts):
+        return None
+    best = None
+    for i in range(1, len(pts)):  # split between pts[i-1] and pts[i]
+        errors = sum(1 for _, g in pts[:i] if not g) + sum(1 for _, g in pts[i:] if g)
+        if best is None or errors < best[0]:
+            best = (errors, i)
+    errors, i = best
+    lo, hi = pts[i - 1][0], pts[i][0]
+    return {"threshold": 0.5 * (lo + hi), "bracket": (lo, hi), "errors": errors,
+            "trials": len(pts), "grasped": sum(1 for _, g in pts if g)}
+
+
+def phase2_headline(phase2_dir: Path) -> dict:
+    """Accuracies and split sizes from summary.md (written by write_reports)."""
+    out: dict = {}
+    s = phase2_dir / "summary.md"
+    if not s.is_file():
+        return out
+    text = s.read_text()
+    m = re.search(r"effect predictor \(computed features\): balanced test accuracy "
+                  r"\*\*([0-9.]+)\*\*", text)
+    if m:
+        out["accuracy"] = float(m.group(1))
+    m = re.search(r"perfect object information: balanced test accuracy \*\*([0-9.]+)\*\*", text)
+    if m:
+        out["accuracy_perfect"] = float(m.group(1))
+    m = re.search(r"instances: (\d+), categorised (\d+), train (\d+), held-out test (\d+)", text)
+    if m:
+        out.update(instances=int(m.group(1)), categorised=int(m.group(2)),
+                   n_train=int(m.group(3)), n_test=int(m.group(4)))
+    m = re.search(r"behaviour `([^`]+)`", text)
+    if m:
+        out["behavior"] = m.group(1)
+    return out
+
+
+def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
+    items = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            items += _flatten(v, key + ".")
+        else:
+            items.append((key, v))
+    return items
+
+
+def _fmt(v, nd: int = 3) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if v != 0 and (abs(v) < 1e-3 or abs(v) >= 1e5):
+            return f"{v:.{nd}g}"
+        s = f"{v:.{nd}f}"
+        return s.rstrip("0").rstrip(".") if "." in s else s
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_fmt(x, nd) for x in v)
+    return str(v)
+
+
+# -------------------------------------------------------------------------------- sections
+
+def _section_config(doc: Doc, config: dict | None, timings: dict | None, rep: Report) -> None:
+    doc.heading(2, "1. Run configuration and stage timings")
+    if config:
+        doc.table(["setting", "value"], [[k, _fmt(v)] for k, v in _flatten(config)],
+                  "Configuration")
+    else:
+        doc.not_run("Configuration (none given)")
+        rep.not_run.append("configuration")
+    if timings:
+        rows, total = [], 0.0
+        for stage, v in timings.items():
+            extra = ""
+            if isinstance(v, dict):
+                extra = ", ".join(f"{k} {_fmt(x)}" for k, x in v.items() if k != "seconds")
+                v = v.get("seconds")
+            if isinstance(v, (int, float)):
+                if stage != "total":
+                    total += float(v)
+                rows.append([stage, f"{float(v):.1f}", extra])
+            else:
+                rows.append([stage, _fmt(v), extra])
+        if "total" not in timings and total > 0:
+            rows.append(["total (sum)", f"{total:.1f}", ""])
+        doc.table(["stage", "wall time [s]", "notes"], rows, "Stage timings")
+    else:
+        doc.not_run("Stage timings (none given)")
+        rep.not_run.append("timings")
+
+
+def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report) -> None:
+    doc.heading(2, "2. Phase I: behaviour primitives (Table I, Figure 5)")
+    prims_file = phase1_dir / "primitives.json" if phase1_dir else None
+    if prims_file is None or not prims_file.is_file():
+        doc.not_run("Phase I (no primitives.json)")
+        rep.not_run.append("phase1")
+        return
+    from affordance_ros.core.discovery import load_primitives
+
+    try:
+        primitives = load_primitives(prims_file)
+        meta = json.loads(prims_file.read_text()).get("metadata", {})
+    except ValueError as exc:
+        doc.para(f"Phase I primitives unreadable: {exc}")
+        rep.not_run.append("phase1")
+        return
+    by_label: dict = {}
+    for p in primitives:
+        if p.label:
+            by_label.setdefault((p.label, p.hand_state), []).append(p)
+    p1 = meta.get("phase1", {})
+    doc.para(f"{meta.get('executions', '?')} swing-hand executions ({p1.get('open_trials', '?')}"
+             f" open, {p1.get('clenched_trials', '?')} clenched, seed {p1.get('seed', '?')}); "
+             f"**{len(primitives)} primitives** discovered "
+             f"({sum(p.hand_state == 'open' for p in primitives)} open hand, "
+             f"{sum(p.hand_state == 'clenched' for p in primitives)} clenched). Labels come "
+             f"from the paper's signatures, for this comparison only.")
+
+    rows, found = [], 0
+    for label, hand, sig, note in paper["table_i"]:
+        ours = by_label.get((label, hand), [])
+        found += bool(ours)
+        if ours:
+            desc = "; ".join(f"{p.signature} {'reflex' if p.reflex else 'no reflex'} "
+                             f"{'->obj' if p.direction == 'towards_object' else '->self'}"
+                             for p in ours)
+            ini = "; ".join(f"{p.initial_velocity[0]:.2f}-{p.initial_velocity[1]:.2f}"
+                            for p in ours)
+            fin = "; ".join(f"{p.final_velocity[0]:.2f}-{p.final_velocity[1]:.2f}"
+                            for p in ours)
+            segs = "; ".join(str(p.segment_count) for p in ours)
+            rows.append([label, hand, sig, note, "found", desc, ini, fin, segs])
+        else:
+            rows.append([label, hand, sig, note, "**missing**", "", "", "", ""])
+    unlabelled = [p for p in primitives if not p.label]
+    rep.headline["paper_primitives_found"] = f"{found}/{len(paper['table_i'])}"
+    rep.headline["primitives"] = len(primitives)
+
+    left, right = doc.sub(), doc.sub()
+    left.table(["paper", "hand", "touch", "paper's description", "here", "our primitive(s)",
+                "initial speed Q1-Q3 [m/s]", "final speed Q1-Q3 [m/s]", "segments"], rows,
+               f"Table I side by side: the paper's primitives vs this run "
+               f"({found}/{len(rows)} found)")
+    thr = grasp_threshold(phase1_dir / "executions.jsonl")
+    if thr:
+        rep.headline["grasp_speed_threshold"] = round(thr["threshold"], 3)
+        left.para(f"Grasp/hit speed threshold: paper ~{paper['grasp_speed_threshold']} m/s; "
+                  f"here **{thr['threshold']:.2f} m/s** (best split of {thr['trials']} "
+                  f"open-hand, reflex-enabled trials, {thr['grasped']} grasped: between "
+                  f"V = {thr['bracket'][0]:.3f} and {thr['bracket'][1]:.3f} m/s, "
+                  f"{thr['errors']} trial(s) on the wrong side).")
+    else:
+        left.para("Grasp/hit speed threshold: not available (no executions.jsonl with both "
+                  "grasps and misses).")
+    right.image(phase1_dir / "figure5_open.png", "Figure 5 (open hand): initial / final hand "
+                "speed of every primitive's segments", "phase1_figure5_open.png")
+    doc.row(left, right)
+    doc.image(phase1_dir / "figure5_clenched.png", "Figure 5 (clenched hand)",
+              "phase1_figure5_clenched.png")
+    if unlabelled:
+        doc.para(f"{len(unlabelled)} further primitive(s) have no counterpart in the paper's "
+                 "Table I (e.g. reflex-disabled variants, rare segment orders); all are in the "
+                 "full table below.")
+    table = read_csv_rows(phase1_dir / "table_i.csv")
+    if table:
+        header, rows = table
+        keep = ["label", "hand", "initial_touch", "final_touch", "reflex", "direction",
+                "initial_speed_q1", "initial_speed_q3", "final_speed_q1", "final_speed_q3",
+                "parent_speed_median", "segments", "executions"]
+        idx = [header.index(k) for k in keep if k in header]
+        doc.table([header[i] for i in idx], [[r[i] or "-" for i in idx] for r in rows],
+                  "Table I (this run, all discovered primitives)")
+
+
+def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report) -> None:
+    doc.heading(2, "3. Phase II: effect categories (Tables II-III)")
+    if phase2_dir is None or not (phase2_dir / "table3_categories.csv").is_file():
+        doc.not_run("Phase II learning (no table3_categories.csv)")
+        rep.not_run.append("phase2")
+        return
+    head = phase2_headline(phase2_dir)
+    t2 = read_csv_rows(phase2_dir / "table2_channels.csv")
+    t3 = read_csv_rows(phase2_dir / "table3_categories.csv")
+
+    ours2: dict[str, dict] = {}
+    if t2:
+        h, rows = t2
+        for r in rows:
+            d = dict(zip(h, r))
+            c = ours2.setdefault(d["channel"], {"ks": [], "accepted": None})
+            c["ks"].append(d["k"])
+            if d.get("accepted") == "yes":
+                c["accepted"] = d["k"]
+    rows = []
+    for ch, (seq, k) in paper["table_ii"].items():
+        o = ours2.get(ch)
+        if o is None:
+            rows.append([ch, seq, "-", "-", ""])
+            continue
+        ours_k = int(o["accepted"]) if o["accepted"] else None
+        rows.append([ch, seq, " -> ".join(o["ks"]),
+                     f"{ours_k} categories" if ours_k else "none accepted",
+                     "same" if ours_k == k else "differs"])
+    doc.table(["channel", "paper: k per attempt", "here: k per attempt", "here: accepted",
+               "vs paper"], rows, "Table II side by side (channel categories, Algorithm 2)")
+
+    cats = []
+    if t3:
+        h, r3 = t3
+        cats = [dict(zip(h, r)) for r in r3]
+    names = [c.get("suggested name", "") for c in cats]
+    rows = []
+    for name in paper["table_iii"]:
+        ours = [c for c in cats if c.get("suggested name") == name]
+        rows.append([name, "found" if ours else "**missing**",
+                     "; ".join(f"id {c['id']}: {c['members']} members, one-vs-rest "
+                               f"{c.get('one-vs-rest bal. acc.', '-')}" for c in ours)])
+    for c in cats:
+        if c.get("suggested name") not in paper["table_iii"]:
+            rows.append(["-", f"extra: {c.get('suggested name')}",
+                         f"id {c['id']}: {c['members']} members"])
+    found = sum(n in names for n in paper["table_iii"])
+    rep.headline["categories"] = len(cats)
+    rep.headline["paper_categories_found"] = f"{found}/{len(paper['table_iii'])}"
+    doc.table(["paper category", "here", "details"], rows,
+              f"Table III side by side (effect categories; {len(cats)} here, "
+              f"{len(paper['table_iii'])} in the paper)")
+
+    acc, accp = head.get("accuracy"), head.get("accuracy_perfect")
+    if acc is not None:
+        rep.headline["accuracy"] = acc
+    if accp is not None:
+        rep.headline["accuracy_perfect"] = accp
+    n_cat = len(cats) or 1
+    pa = paper.get("prediction_accuracy")
+    gain = paper.get("perfect_information_gain")
+    rows = [["effect prediction accuracy (held-out)",
+             _fmt(pa) if pa is not None else "not transcribed",
+             f"{acc:.3f} (balanced; chance {1 / n_cat:.3f})" if acc is not None else "-"],
+            ["perfect object information gain",
+             f"~{100 * gain:.0f} %" if gain is not None else "not transcribed",
+             f"{100 * (accp - acc):+.1f} points ({accp:.3f})"
+             if acc is not None and accp is not None else "not run"],
+            ["train / test instances", f"{paper['n_train']} / {paper['n_test']}",
+             f"{head.get('n_train', '?')} / {head.get('n_test', '?')}"],
+            ["relation instances", paper["objects"],
+             f"{head.get('instances', '?')} ({head.get('categorised', '?')} categorised)"]]
+    doc.table(["", "paper", "here"], rows, "Effect prediction")
+
+    for fname, cap in (("table2_channels.csv", "Table II (this run, every attempt)"),
+                       ("table3_categories.csv", "Table III (this run)")):
+        t = read_csv_rows(phase2_dir / fname)
+        if t:
+            doc.table(t[0], t[1], cap)
+
+    doc.heading(2, "4. Figure 6 and the confusion matrix")
+    left, right = doc.sub(), doc.sub()
+    left.image(phase2_dir / "learning_curve.png", "Figure 6: balanced test accuracy vs "
+               "training-set size", "phase2_learning_curve.png")
+    lc = read_csv_rows(phase2_dir / "learning_curve.csv")
+    if lc:
+        left.table(lc[0], [[_fmt(float(v)) if v else "-" for v in r] for r in lc[1]],
+                   "Learning curve")
+    right.image(phase2_dir / "confusion_matrix.png", "Confusion matrix (held-out test set)",
+                "phase2_confusion_matrix.png")
+    cm = read_csv_rows(phase2_dir / "confusion_matrix.csv")
+    if cm:
+        right.table(cm[0], cm[1], "Confusion matrix (rows: true, columns: predicted)")
+    doc.row(left, right)
+
+
+def _section_scene(doc: Doc, scene_png, rep: Report) -> None:
+    doc.heading(2, "5. Perception: range image with detected objects and surfaces")
+    if scene_png is None or not Path(scene_png).is_file():
+        doc.not_run("Range-image figure")
+        rep.not_run.append("scene")
+        return
+    doc.image(scene_png, "Left: depth image [m]; right: Algorithm 1's objects, each surface "
+              "coloured (grey border: eroded pixels, blue: table)", "perception_scene.png")
+
+
+def _section_predict(doc: Doc, checks: list[dict] | None, rep: Report) -> None:
+    doc.heading(2, "6. Live /predict_effect checks")
+    if not checks:
+        doc.not_run("Live predict_effect checks")
+        rep.not_run.append("predict_checks")
+        return
+    first = ["object", "predicted", "outcome", "match"]
+    extra = [k for c in checks for k in c if k not in first]
+    extra = list(dict.fromkeys(extra))
+    rows = [[_fmt(c.get(k, "")) if k != "match" else ("yes" if c.get("match") else "**NO**")
+             for k in first + extra] for c in checks]
+    ok = sum(1 for c in checks if c.get("match"))
+    rep.headline["predict_checks"] = f"{ok}/{len(checks)}"
+    doc.para(f"**{ok} of {len(checks)}** predictions for new objects matched the category of "
+             f"the executed grasp's outcome.")
+    doc.table(["object", "predicted category", "executed outcome category", "match", *extra],
+              rows)
+
+
+def benchmark_rows(bench: dict) -> list[list[str]]:
+    rows = []
+    for key, r in bench.get("results", {}).items():
+        if r.get("value") is None:
+            rows.append([r.get("label", key), "not measured", "", "", r.get("note", "")])
+            continue
+        runs = r.get("runs") or []
+        rows.append([r.get("label", key), _fmt(r["value"]), r.get("unit", ""),
+                     f"{len(runs)}: " + ", ".join(_fmt(x) for x in runs) if runs else "",
+                     r.get("note", "")])
+    return rows
+
+
+def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
+    doc.heading(2, "7. Benchmarks (this machine)")
+    if not bench:
+        doc.not_run("Benchmarks (run `scripts/benchmark`)")
+        rep.not_run.append("benchmarks")
+        return
+    if "error" in bench:
+        doc.para(bench["error"])
+        rep.not_run.append("benchmarks")
+        return
+    m = bench.get("machine", {})
+    doc.para(f"`scripts/benchmark`{' --quick' if bench.get('quick') else ''}, "
+             f"{bench.get('generated', '?')}, {m.get('cpus', '?')} CPU(s), "
+             f"{m.get('python', '')} on {m.get('platform', '')}; total "
+             f"{_fmt(bench.get('wall_time_s', '?'))} s. Value = median over the runs listed.")
+    doc.table(["figure", "median", "unit", "runs", "notes"], benchmark_rows(bench))
+
+
+# ------------------------------------------------------------------------------------- API
+
+def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, scene_png=None,
+                 config: dict | None = None, timings: dict | None = None, benchmarks=None,
+                 predict_checks: list[dict] | None = None, paper: dict | None = None,
+                 title: str = "affordance_ros run report", embed_images: bool = True) -> Report:
+    """Write out_dir/report.md and out_dir/report.html (figures copied to out_dir/figures/).
+    Every input is optional; see the module docstring."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ref = {**PAPER, **(paper or {})}
+    rep = Report(out, out / "report.md", out / "report.html")
+    body = Doc(out)
+    _section_config(body, config, timings, rep)
+    _section_phase1(body, Path(phase1_dir) if phase1_dir else None, ref, rep)
+    _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep)
+    _section_scene(body, scene_png, rep)
+    _section_predict(body, predict_checks, rep)
+    _section_benchmarks(body, load_benchmarks(benchmarks), rep)
+
+    doc = Doc(out)
+    doc.heading(1, title)
+    doc.para(f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} on {platform.node()} "
+             f"({platform.platform()}). Reproduction of {ref['citation']}; the paper's values "
+             f"are shown beside ours where it gives them.")
+    labels = {"primitives": "primitives discovered",
+              "paper_primitives_found": "paper's Table I primitives found",
+              "grasp_speed_threshold": "grasp/hit threshold V* [m/s] (paper ~"
+                                       f"{ref['grasp_speed_threshold']})",
+              "categories": "effect categories",
+              "paper_categories_found": "paper's Table III categories found",
+              "accuracy": "effect prediction, balanced test accuracy",
+              "accuracy_perfect": "... with perfect object information",
+              "predict_checks": "live /predict_effect matched the executed grasp"}
+    doc.table(["headline", "value"],
+              [[labels[k], _fmt(rep.headline[k])] for k in labels if k in rep.headline]
+              or [["(nothing run)", ""]], "Summary")
+    if rep.not_run:
+        doc.para("Not run in this report: " + ", ".join(rep.not_run) + ".")
+    doc.blocks += body.blocks
+    doc.figures += body.figures
+    rep.markdown.write_text(doc.to_markdown())
+    rep.html.write_text(doc.to_html(title, embed_images))
+    rep.figures = list(dict.fromkeys(doc.figures))
+    return rep
+
+
+def _load_mapping(path: str | None):
+    if not path:
+        return None
+    text = Path(path).read_text()
+    if path.endswith((".yaml", ".yml")):
+        import yaml
+
+        return yaml.safe_load(text)
+    return json.loads(text)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", required=True, help="report folder")
+    ap.add_argument("--phase1", help="Phase I output folder (primitives.json, table_i.csv ...)")
+    ap.add_argument("--phase2", help="Phase II learning report folder (summary.md, tables ...)")
+    ap.add_argument("--scene", help="range-image figure PNG")
+    ap.add_argument("--demo-scene", action="store_true",
+                    help="render the range-image figure of a demo scene (PyBullet, ~1 s)")
+    ap.add_argument("--benchmarks", help="benchmarks.json of scripts/benchmark (or its folder)")
+    ap.add_argument("--timings", help="JSON {stage: seconds} (or timings.json with 'stages')")
+    ap.add_argument("--config", help="run configuration, JSON or YAML")
+    ap.add_argument("--predict-checks", help="JSON list of {object, predicted, outcome, match}")
+    ap.add_argument("--no-embed", action="store_true", help="HTML references figures/ instead")
+    args = ap.parse_args(argv)
+    try:
+        scene = args.scene
+        if args.demo_scene:
+            from affordance_ros.core.scene_figure import demo_scene_figure
+
+            scene = Path(args.out) / "scene.png"
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+            demo_scene_figure(scene)
+        timings = _load_mapping(args.timings)
+        if isinstance(timings, dict) and isinstance(timings.get("stages"), dict):
+            timings = timings["stages"]
+        rep = write_report(args.out, phase1_dir=args.phase1, phase2_dir=args.phase2,
+                           scene_png=scene, config=_load_mapping(args.config), timings=timings,
+                           benchmarks=args.benchmarks,
+                           predict_checks=_load_mapping(args.predict_checks),
+                           embed_images=not args.no_embed)
+    except (OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for k, v in rep.headline.items():
+        print(f"{k}: {v}")
+    if rep.not_run:
+        print("not run: " + ", ".join(rep.not_run))
+    print(f"wrote {rep.markdown} and {rep.html} ({len(rep.figures)} figures)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
