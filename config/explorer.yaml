@@ -3,7 +3,7 @@
 # affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
 explorer:
   ros__parameters:
-    run: phase1                  # phase1 | idle (services only)
+    run: phase1                  # phase1 | phase2 | all (phase1 then phase2) | idle
     operator_mode: false         # true on hardware: no sim services, an operator places objects
                                  # and calls ~/object_placed before every trial
     exit_when_done: true
@@ -19,6 +19,27 @@ explorer:
       reflex_disable_probability: 0.3   # trials whose reflex is disabled at a random moment
       position_jitter: 0.005     # [m] object placement error (x, y)
       yaw_jitter: 0.05           # [rad]
+    phase2:                      # = affordance_ros.core.phase2.Phase2Config
+      preset: ""                 # quick (150/30/30) | default (600/120/120) | paper (2000/400/400)
+      seed: 0
+      boxes: 600
+      cylinders: 120
+      spheres: 120
+      size_min: 0.08             # [m] every dimension uniform in [size_min, size_max]
+      size_max: 0.40
+      alpha_max: 0.5             # [rad] approach direction alpha ~ U[-alpha_max, alpha_max]
+      settle_time: 0.5           # [s] batch mode: physics settling before f0
+      home_duration: 1.5         # [s] batch mode: back to rest after the grasp
+      observe_hold: 0.3          # [s] batch mode: still before the first f_after frame
+      stable_tolerance: 0.01     # f_after: consecutive frames' features differ less than this
+      stable_interval: 0.2       # [s] batch mode: between the frames compared
+      max_observe_time: 2.0      # [s] give up waiting for the scene to settle
+      camera_noise: true         # batch mode: SR-4000 depth noise on f0 / f_after frames
+      behavior_signature: "open off->on reflex towards_object"   # the grasp, by its descriptor
+      frames_after_settle: 2     # /perception/objects frames to wait for after placing
+      perception_timeout: 10.0   # [s wall]
+    train_after_phase2: true     # call the learner's ~/train when Phase II is done
+    learner_train_service: /affordance_learner/train
     trial_object:                # the small object of Phase I
       shape: box
       dimensions: [0.05, 0.05, 0.07]   # [m]

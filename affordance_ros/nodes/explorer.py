@@ -1,4 +1,5 @@
-"""explorer: the experiment orchestrator. Runs the Phase I trials through the node graph.
+"""explorer: the experiment orchestrator. Runs the Phase I and Phase II trials through the
+node graph.
 
 Phase I: for every trial of core.phase1.trial_specs (the same seeded trials the batch mode
 runs) it resets the cell and places the small object (sim: sim_bridge ~/reset and
@@ -7,8 +8,18 @@ and called ~/object_placed), resets the touch filter, and sends swing_hand to th
 motion_controller's ~/execute_behavior action. primitive_discovery records the executions from
 the streams; at the end the explorer asks it to run discovery (~/run_discovery).
 
-Every finished trial is appended to <output_dir>/phase1_trials.jsonl: restarting the explorer
-with the same settings continues after the last finished trial.
+Phase II: for every trial of core.phase2.phase2_trials (objects of random shape, size and
+orientation; random approach direction alpha) it places the object (sim) or waits for the
+operator, perceives f0 from /perception/objects (the object nearest the spot, in the world
+frame of /camera/pose) and the convolved touch C from /tactile/signal, executes the discovered
+grasp primitive (selected by its signature, `phase2.behavior_signature`) aimed at the perceived
+object, brings the arm home (motion_controller's built-in `home`), waits until the perceived
+features stop changing, and publishes the relation instance on /relation_instances (and
+appends it to <output_dir>/relations.jsonl). At the end it asks affordance_learner to learn
+(~/train).
+
+Every finished trial is appended to the output files: restarting the explorer with the same
+settings continues after the last finished trial.
 """
 
 from __future__ import annotations
@@ -19,7 +30,9 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 import rclpy
+from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionClient
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -27,12 +40,28 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from affordance_interfaces.action import ExecuteBehavior
-from affordance_interfaces.srv import RunDiscovery, SpawnObject
+from affordance_interfaces.msg import (
+    BehaviorPrimitiveArray,
+    ObjectArray,
+    RelationInstance,
+    TouchSignal,
+)
+from affordance_interfaces.srv import GetObjectGroundTruth, RunDiscovery, SpawnObject
 from affordance_ros.core.discovery import table_report
+from affordance_ros.core.entity_features import entity_vector
 from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter
 from affordance_ros.core.motion.execution import placement_jitter
+from affordance_ros.core.perception.stages import as_pose
 from affordance_ros.core.phase1 import Phase1Config, trial_specs
-from affordance_ros.nodes.common import declare_config, run_node
+from affordance_ros.core.phase2 import (
+    Phase2Config,
+    feature_change,
+    half_extent_from_widths,
+    phase2_trials,
+    select_primitive,
+)
+from affordance_ros.core.relation_dataset import RelationRecord, RelationWriter
+from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
 from affordance_ros.nodes.conversions import primitive_from_msg
 
 TRIALS_FORMAT = "affordance_ros/explorer_phase1_trials"
@@ -46,9 +75,19 @@ class Explorer(Node):
     def __init__(self):
         super().__init__("explorer")
         p = self.declare_parameter
-        self.run_mode = p("run", "phase1").value  # phase1 | idle
+        self.run_mode = p("run", "phase1").value  # phase1 | phase2 | all | idle
         self.operator_mode = bool(p("operator_mode", False).value)
         self.phase1 = declare_config(self, Phase1Config, prefix="phase1.")
+        preset = p("phase2.preset", "").value  # quick | default | paper: sets the counts
+        self.phase2 = declare_config(self, Phase2Config, prefix="phase2.")
+        if preset:
+            self.phase2 = Phase2Config.from_dict({**asdict(self.phase2), "preset": preset})
+        self.behavior_signature = p("phase2.behavior_signature",
+                                    "open off->on reflex towards_object").value
+        self.frames_after_settle = int(p("phase2.frames_after_settle", 2).value)
+        self.perception_timeout = float(p("phase2.perception_timeout", 10.0).value)
+        self.learner_train = p("learner_train_service", "/affordance_learner/train").value
+        self.train_after_phase2 = bool(p("train_after_phase2", True).value)
         self.object_shape = p("trial_object.shape", "box").value
         self.object_dimensions = list(p("trial_object.dimensions", [0.05, 0.05, 0.07]).value)
         self.object_mass = float(p("trial_object.mass", 0.2).value)
@@ -72,6 +111,21 @@ class Explorer(Node):
         self.action = ActionClient(self, ExecuteBehavior,
                                    p("behavior_action",
                                      "/motion_controller/execute_behavior").value)
+        self.truth_client = self.create_client(GetObjectGroundTruth,
+                                               f"{sim}/object_ground_truth")
+        self.train_client = self.create_client(Trigger, self.learner_train)
+        self.relation_pub = self.create_publisher(RelationInstance, "/relation_instances",
+                                                  stream_qos(100))
+        self.objects_msgs: list[ObjectArray] = []  # frames since the last clear
+        self.camera_pose = None  # (rotation, translation) world <- optical
+        self.convolved_touch = 0.0
+        self.create_subscription(ObjectArray, "/perception/objects", self.on_objects,
+                                 stream_qos(10))
+        self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
+                                 latched_qos())
+        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, stream_qos(100))
+        self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
+                                 self.on_primitives, latched_qos())
         self._placed = False
         self.create_service(Trigger, "~/object_placed", self.on_object_placed)
         self.done = False
@@ -112,6 +166,26 @@ class Explorer(Node):
             await self.sleep(0.1)
         return await self.wait_future(client.call_async(request), timeout, what)
 
+    def on_objects(self, msg: ObjectArray) -> None:
+        self.objects_msgs.append(msg)
+        del self.objects_msgs[:-20]
+
+    def on_camera_pose(self, msg: PoseStamped) -> None:
+        p, q = msg.pose.position, msg.pose.orientation
+        self.camera_pose = as_pose(((p.x, p.y, p.z), (q.x, q.y, q.z, q.w)))
+
+    def on_touch(self, msg: TouchSignal) -> None:
+        self.convolved_touch = float(msg.convolved)
+
+    def on_primitives(self, msg: BehaviorPrimitiveArray) -> None:
+        prims = []
+        for m in msg.primitives:
+            try:
+                prims.append(primitive_from_msg(m))
+            except ValueError as exc:
+                self.get_logger().error(f"/behaviors/primitives: {exc}")
+        self.primitives = prims
+
     def on_object_placed(self, request, response):
         self._placed = True
         response.success, response.message = True, "continuing"
@@ -127,10 +201,13 @@ class Explorer(Node):
 
     async def explore(self):
         try:
-            if self.run_mode == "phase1":
+            if self.run_mode not in ("phase1", "phase2", "all"):
+                raise ExplorerError(f"unknown run mode {self.run_mode!r} (phase1, phase2, "
+                                    f"all, idle)")
+            if self.run_mode in ("phase1", "all"):
                 await self.run_phase1()
-            else:
-                raise ExplorerError(f"unknown run mode {self.run_mode!r} (phase1, idle)")
+            if self.run_mode in ("phase2", "all"):
+                await self.run_phase2()
         except ExplorerError as exc:
             self.get_logger().error(f"exploration stopped: {exc}")
         self.done = True
@@ -138,7 +215,10 @@ class Explorer(Node):
             self.get_logger().info("exploration finished; exiting")
             rclpy.try_shutdown()
 
-    async def place_object(self, spec) -> None:
+    async def place_object(self, spec, shape=None, dimensions=None, orientation=None,
+                           mass=None):
+        """Sim: reset the cell and spawn the object (returns its ground truth ObjectState);
+        operator mode: wait for ~/object_placed (returns None)."""
         if self.operator_mode:
             self._placed = False
             self.get_logger().info(
@@ -150,18 +230,25 @@ class Explorer(Node):
         res = await self.call(self.reset_client, Trigger.Request(), "reset the cell")
         if not res.success:
             raise ExplorerError(f"cell reset failed: {res.message}")
-        dx, dy, yaw = placement_jitter(spec.object_seed, self.phase1.position_jitter,
-                                       self.phase1.yaw_jitter)
-        req = SpawnObject.Request(shape=self.object_shape, dimensions=self.object_dimensions,
+        if shape is None:  # Phase I: the small object, with its placement jitter
+            dx, dy, yaw = placement_jitter(spec.object_seed, self.phase1.position_jitter,
+                                           self.phase1.yaw_jitter)
+            shape, dimensions, mass = self.object_shape, self.object_dimensions, self.object_mass
+            orientation = (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+        else:
+            dx = dy = 0.0
+        req = SpawnObject.Request(shape=shape, dimensions=[float(v) for v in dimensions],
                                   use_pose=True, rest_on_table=True, clear_existing=True,
-                                  mass=self.object_mass)
+                                  mass=float(mass or 0.0))
         req.pose.position.x = float(self.object_spot[0] + dx)
         req.pose.position.y = float(self.object_spot[1] + dy)
-        req.pose.orientation.z, req.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        o = req.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in orientation)
         res = await self.call(self.spawn_client, req, "spawn the trial object")
         if not res.success:
             raise ExplorerError(f"spawning the trial object failed: {res.message}")
         await self.sleep(self.settle_time)
+        return res.object
 
     async def execute(self, goal: ExecuteBehavior.Goal):
         deadline = time.monotonic() + self.service_timeout
@@ -226,6 +313,141 @@ class Explorer(Node):
         self.primitives = [primitive_from_msg(m) for m in res.primitives]
         self.get_logger().info(f"Phase I done: {len(self.primitives)} primitives\n"
                                + table_report(self.primitives))
+
+
+    # ------------------------------------------------------------------ Phase II
+    async def perceive(self, settle_frames: int):
+        """The latest /perception/objects frame after `settle_frames` new ones arrived."""
+        self.objects_msgs.clear()
+        deadline = time.monotonic() + self.perception_timeout
+        while len(self.objects_msgs) < settle_frames:
+            if time.monotonic() > deadline:
+                raise ExplorerError(f"no /perception/objects within {self.perception_timeout:.0f}"
+                                    f" s (is range_features running?)")
+            await self.sleep(0.02)
+        return self.objects_msgs[-1]
+
+    async def perceive_stable(self):
+        """f_after: wait until two consecutive frames agree (the scene stopped changing)."""
+        cfg = self.phase2
+        msg = await self.perceive(1)
+        prev = object_features(nearest_object(msg, self.camera_pose, self.object_spot)[0])
+        t0 = time.monotonic()
+        while True:
+            msg = await self.perceive(1)
+            obj, _ = nearest_object(msg, self.camera_pose, self.object_spot)
+            cur = object_features(obj)
+            if feature_change(cur, prev) < cfg.stable_tolerance:
+                return obj, True
+            if time.monotonic() - t0 > cfg.max_observe_time:
+                return obj, False
+            prev = cur
+
+    async def run_phase2(self) -> None:
+        cfg = self.phase2
+        deadline = time.monotonic() + self.service_timeout
+        while not self.primitives:
+            if time.monotonic() > deadline:
+                raise ExplorerError("no primitives on /behaviors/primitives (run Phase I or "
+                                    "start primitive_discovery with a primitives_file)")
+            await self.sleep(0.1)
+        try:
+            grasp = select_primitive(self.primitives, self.behavior_signature)
+        except ValueError as exc:
+            raise ExplorerError(str(exc)) from exc
+        try:
+            writer = RelationWriter(self.output_dir / "relations.jsonl", source="graph",
+                                    config={"phase2": asdict(cfg), "behavior": grasp.name})
+        except (ValueError, OSError) as exc:
+            raise ExplorerError(str(exc)) from exc
+        trials = phase2_trials(cfg)
+        if self.trial_limit > 0:
+            trials = trials[: self.trial_limit]
+        todo = [t for t in trials if t.index not in writer.completed_trials]
+        self.get_logger().info(f"Phase II: behaviour {grasp.name}, {len(todo)} trials to run "
+                               f"({len(trials) - len(todo)} done before)")
+        t_start = time.monotonic()
+        try:
+            for k, trial in enumerate(todo, start=1):
+                truth = await self.place_object(trial, trial.shape, trial.dimensions,
+                                                trial.orientation)
+                await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
+                obj0, world0 = nearest_object(await self.perceive(self.frames_after_settle),
+                                              self.camera_pose, self.object_spot)
+                f0 = entity_vector(self.convolved_touch, object_features(obj0))
+                goal = ExecuteBehavior.Goal(behavior=grasp.name, parameters=[trial.alpha],
+                                            execution_id=200001 + trial.index)
+                if world0 is not None:
+                    goal.use_target = True
+                    goal.target.x, goal.target.y = float(world0[0]), float(world0[1])
+                    goal.target.z = 0.0  # the primitive keeps its reach height
+                    goal.target_half_extent = half_extent_from_widths(
+                        [s.width for s in obj0.surfaces])
+                result = await self.execute(goal)
+                home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
+                obj1, settled = await self.perceive_stable()
+                f_after = entity_vector(self.convolved_touch, object_features(obj1))
+                rec = RelationRecord(
+                    trial.index, grasp.name, [trial.alpha], f0.tolist(), f_after.tolist(),
+                    seed=trial.seed, shape=trial.shape if truth is not None else "",
+                    dimensions=list(trial.dimensions) if truth is not None else [],
+                    pose=[] if truth is None else [
+                        truth.pose.position.x, truth.pose.position.y, truth.pose.position.z,
+                        truth.pose.orientation.x, truth.pose.orientation.y,
+                        truth.pose.orientation.z, truth.pose.orientation.w],
+                    extra={"grasp": result.summary, "home": home.summary,
+                           "settled": settled})
+                d = rec.to_dict()
+                writer.append(d)
+                msg = RelationInstance(trial_id=trial.index, behavior=grasp.name,
+                                       parameters=[float(trial.alpha)],
+                                       features_before=d["features_before"],
+                                       features_after=d["features_after"],
+                                       effect=d["effect"], object_shape=rec.shape,
+                                       object_dimensions=rec.dimensions)
+                msg.header.stamp = self.get_clock().now().to_msg()
+                self.relation_pub.publish(msg)
+                elapsed = time.monotonic() - t_start
+                eff = np.asarray(d["effect"])
+                self.get_logger().info(
+                    f"[Phase II {k}/{len(todo)}] {trial.shape} "
+                    f"{np.round(trial.dimensions, 2).tolist()} m, alpha {trial.alpha:+.2f}: "
+                    f"dC {eff[0]:+.2f}, dvisibility {eff[1]:+.0f}, |dpos| "
+                    f"{np.linalg.norm(eff[2:5]):.2f} m ({60 * k / elapsed:.1f} trials/min, ETA "
+                    f"{elapsed / k * (len(todo) - k):.0f} s)")
+        finally:
+            writer.close()
+        if self.train_after_phase2:
+            res = await self.call(self.train_client, Trigger.Request(), "train the learner",
+                                  timeout=self.discovery_timeout)
+            if not res.success:
+                raise ExplorerError(f"learning failed: {res.message}")
+            self.get_logger().info(f"Phase II done: {res.message}")
+
+
+# --- Phase II helpers (module level: pure functions of messages) ----------------------------
+
+def nearest_object(msg: ObjectArray, camera_pose, spot_xy):
+    """(ObjectFeatures msg, world centre) of the perceived object nearest the spot, or
+    (None, None). Without a camera pose the first (largest) object is taken."""
+    best, best_d, best_w = None, float("inf"), None
+    for o in msg.objects:
+        p = np.array([o.position.x, o.position.y, o.position.z])
+        if camera_pose is not None:
+            rot, trans = camera_pose
+            w = rot @ p + trans
+            d = float(np.hypot(w[0] - spot_xy[0], w[1] - spot_xy[1]))
+        else:
+            w, d = None, 0.0
+        if d < best_d:
+            best, best_d, best_w = o, d, w
+    return best, best_w
+
+
+def object_features(obj) -> list[float]:
+    from affordance_ros.core.perception.features import FEATURE_LENGTH
+
+    return [0.0] * FEATURE_LENGTH if obj is None else [float(v) for v in obj.features]
 
 
 def main(args=None) -> int:

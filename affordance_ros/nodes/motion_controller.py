@@ -45,7 +45,7 @@ from affordance_ros.core.motion import (
     hand_closure,
     plan_swing_hand,
 )
-from affordance_ros.core.motion.primitives import plan_primitive
+from affordance_ros.core.motion.primitives import HOME_BEHAVIOR, plan_home, plan_primitive
 from affordance_ros.core.phase1 import swing_disable_time
 from affordance_ros.core.sim.config import SimCellConfig
 from affordance_ros.core.tactile import TouchSample, TouchState
@@ -227,11 +227,19 @@ class MotionController(Node):
             return result
 
         primitive = self.primitives.get(goal.behavior)
-        if goal.behavior != SWING_HAND and primitive is None:
-            known = ", ".join([SWING_HAND, *sorted(self.primitives)])
+        if goal.behavior not in (SWING_HAND, HOME_BEHAVIOR) and primitive is None:
+            known = ", ".join([SWING_HAND, HOME_BEHAVIOR, *sorted(self.primitives)])
             return fail(f"unknown behaviour '{goal.behavior}' (known: {known})")
         params = list(goal.parameters)
-        if primitive is None and len(params) not in (1, 2):
+        target, half = None, None
+        if goal.use_target:
+            target = [goal.target.x, goal.target.y, goal.target.z]
+            half = goal.target_half_extent if goal.target_half_extent > 0 else None
+            if not all(math.isfinite(v) for v in (*target, goal.target_half_extent)):
+                return fail("target must be finite")
+        if goal.behavior == HOME_BEHAVIOR and params:
+            return fail(f"{HOME_BEHAVIOR} takes no parameters")
+        if goal.behavior == SWING_HAND and len(params) not in (1, 2):
             return fail(f"{SWING_HAND} takes parameters [V (m/s), alpha (rad)], got "
                         f"{len(params)} values")
         if primitive is not None and len(params) > 2:
@@ -254,10 +262,15 @@ class MotionController(Node):
             return fail("another behaviour is executing")
         holding = None
         try:
-            if primitive is None:
+            if goal.behavior == HOME_BEHAVIOR:
+                plan = plan_home(self.kinematics, self.q_arm, self.config)
+                if self.q_hand is not None and hand_closure(self.q_hand) > self.holding_closure:
+                    holding = self.q_hand.copy()
+            elif primitive is None:
                 speed, alpha = params[0], (params[1] if len(params) == 2 else 0.0)
                 plan = plan_swing_hand(self.kinematics, speed, alpha, goal.hand_clenched,
-                                       disable_time, self.config,
+                                       disable_time, self.config, object_position=target,
+                                       object_half_extent=half,
                                        start_configuration=self.q_arm)
                 if use_fraction:
                     plan = dataclasses.replace(plan, reflex_disable_time=swing_disable_time(
@@ -266,7 +279,8 @@ class MotionController(Node):
                 alpha = params[0] if params else 0.0
                 plan = plan_primitive(self.kinematics, primitive, alpha,
                                       params[1] if len(params) == 2 else None, self.config,
-                                      start_configuration=self.q_arm)
+                                      start_configuration=self.q_arm, object_position=target,
+                                      object_half_extent=half)
                 if goal.disable_reflex:
                     plan = dataclasses.replace(plan, reflex_disable_time=disable_time)
                 if (primitive.direction == "towards_self" and self.q_hand is not None

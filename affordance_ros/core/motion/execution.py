@@ -98,7 +98,8 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
                        perception: TouchPerception | None = None, *,
                        teleport_start: bool = False,
                        hand_max_velocity: float | None = None,
-                       holding: bool = False) -> ExecutionRecord:
+                       holding: bool = False,
+                       reset_perception: bool = True) -> ExecutionRecord:
     """Run `plan` on `cell` (a SimCell) from now, stepping physics to the plan's end.
 
     The arm must be at plan.start_configuration (`teleport_start=True` teleports arm and hand
@@ -115,7 +116,8 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
     vmax = (hand_max_velocity if hand_max_velocity is not None
             else max(cell.joint_limits[n].velocity for n in HAND_JOINT_NAMES))
     t0 = cell.time
-    perception.reset()
+    if reset_perception:  # False: continue the touch filter of the previous execution
+        perception.reset()
     reflex.reset(plan.hand_clenched, plan.reflex_disable_time, start_time=t0,
                  holding=cell.joint_state().positions[7:] if holding else None)
     cell.follow_trajectory(plan.joint_names, plan.trajectory_points(), start_time=t0)

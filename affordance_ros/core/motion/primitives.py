@@ -24,6 +24,11 @@ import numpy as np
 
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.kinematics import ArmKinematics
+from affordance_ros.core.motion.minimum_jerk import (
+    PEAK_TO_MEAN_SPEED,
+    MinimumJerkSegment,
+    sample_times,
+)
 from affordance_ros.core.motion.swing_hand import (
     Direction,
     Phase,
@@ -45,8 +50,10 @@ def primitive_speed(primitive, speed: float | None, config: MotionConfig) -> flo
 def plan_primitive(kinematics: ArmKinematics, primitive, alpha: float = 0.0,
                    speed: float | None = None, config: MotionConfig | None = None,
                    start_configuration: Sequence[float] | None = None,
-                   object_position: Sequence[float] | None = None) -> SwingHandPlan:
-    """Plan primitive `primitive` (a core.discovery.Primitive) with approach azimuth alpha."""
+                   object_position: Sequence[float] | None = None,
+                   object_half_extent: float | None = None) -> SwingHandPlan:
+    """Plan primitive `primitive` (a core.discovery.Primitive) with approach azimuth alpha,
+    towards `object_position` / `object_half_extent` (defaults: the Phase I object)."""
     cfg = config or MotionConfig()
     if not math.isfinite(float(alpha)):
         raise PlanningError("alpha must be finite")
@@ -57,6 +64,7 @@ def plan_primitive(kinematics: ArmKinematics, primitive, alpha: float = 0.0,
     if primitive.direction == "towards_object":
         full = plan_swing_hand(kinematics, v, alpha, clenched, disable_time, cfg,
                                object_position=object_position,
+                               object_half_extent=object_half_extent,
                                start_configuration=start_configuration)
         reach = full.phase("reach")
         keep = full.times <= reach.end + 1e-9
@@ -106,3 +114,42 @@ def plan_primitive(kinematics: ArmKinematics, primitive, alpha: float = 0.0,
         withdraw_peak_speed=float(peak) if primitive.direction == "towards_self" else 0.0,
         ik_error=float(ik_error), behavior=primitive.name)
 
+
+
+HOME_BEHAVIOR = "home"
+
+
+def plan_home(kinematics: ArmKinematics, start_configuration: Sequence[float],
+              config: MotionConfig | None = None, duration: float | None = None,
+              hold: float | None = None, hand_clenched: bool = False) -> SwingHandPlan:
+    """Back to the rest pose (a minimum-jerk joint move, like swing-hand's prepare phase),
+    then hold still for `hold` [s] (default hold_duration). Not a discovered primitive: the
+    posture the robot observes effects from (the arm is out of the camera's table view). The
+    reflex keeps whatever the hand holds (see GraspReflex.reset(holding=...))."""
+    cfg = config or MotionConfig()
+    # A measured configuration may sit a hair past a limit (an arm pressing on something).
+    q0 = kinematics.clip(np.asarray(start_configuration, float).reshape(7))
+    q1 = np.asarray(cfg.rest_pose, float)
+    t_move = max(float(cfg.prepare_duration if duration is None else duration),
+                 float(np.max(PEAK_TO_MEAN_SPEED * np.abs(q1 - q0)
+                              / (0.9 * kinematics.velocity_limits))), 0.1)
+    t_hold = float(cfg.hold_duration if hold is None else hold)
+    dt = 1.0 / cfg.trajectory_point_rate
+    ts = sample_times(t_move, dt)
+    q, qd, _ = MinimumJerkSegment(q0, q1, t_move).sample(ts)
+    phases = [Phase("home", 0.0, t_move, Direction.NONE)]
+    if t_hold > 0:
+        phases.append(Phase("hold", t_move, t_move + t_hold, Direction.NONE))
+        ts = np.append(ts, t_move + t_hold)
+        q = np.vstack([q, q[-1:]])
+        qd = np.vstack([qd, np.zeros((1, 7))])
+    palms = np.array([kinematics.forward_kinematics(qi)[0] for qi in q])
+    orn = np.asarray(kinematics.forward_kinematics(q1)[1], float)
+    return SwingHandPlan(
+        speed=0.0, alpha=0.0, hand_clenched=bool(hand_clenched), reflex_disable_time=-1.0,
+        object_position=np.asarray(cfg.default_object_position, float),
+        approach_direction=np.array([1.0, 0.0, 0.0]), palm_orientation=orn,
+        waypoints={"from": palms[0], "home": palms[-1]},
+        configurations={"initial": q0, "home": q1}, phases=tuple(phases), times=ts,
+        positions=q, velocities=qd, palm_positions=palms, reach_peak_speed=0.0,
+        withdraw_peak_speed=0.0, ik_error=0.0, behavior=HOME_BEHAVIOR)

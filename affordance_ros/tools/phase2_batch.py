@@ -1,0 +1,116 @@
+"""Phase II in batch mode: the discovered grasp on random objects, in-process on PyBullet
+(no DDS), then the effect-category learning and its reports.
+
+    python -m affordance_ros.tools.phase2_batch --primitives output/phase1/primitives.json \\
+        --output output/phase2 [--preset quick|default|paper] [--seed 0] [--workers 2]
+        [--no-learn]
+
+Writes <output>/relations.jsonl (append-only; rerunning resumes it), then learns: model.npz,
+Table II / III, confusion matrix, Figure 6 (core.affordance_learning). Settings default to the
+explorer's YAML (section phase2.*); command-line values override them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import yaml
+
+from affordance_ros.core.discovery import load_primitives
+from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
+
+DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
+SIGNATURE = "open off->on reflex towards_object"
+
+
+def phase2_config_from_yaml(path, node_name: str = "explorer") -> tuple[Phase2Config, str]:
+    doc = yaml.safe_load(Path(path).read_text()) or {}
+    params = (doc.get(node_name) or {}).get("ros__parameters", {})
+    section = dict(params.get("phase2", {}) or {})
+    signature = section.pop("behavior_signature", SIGNATURE)
+    for key in ("frames_after_settle", "perception_timeout"):  # graph-only settings
+        section.pop(key, None)
+    return Phase2Config.from_dict(section), signature
+
+
+def _progress(iterable, total):
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc="Phase II grasp trials", unit="trial",
+                mininterval=2.0, file=sys.stderr)
+
+
+def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2) -> dict:
+    """Algorithm 2 + the effect predictor on `dataset`; model and reports into `out`."""
+    from affordance_ros.core.affordance_learning import (
+        LearningConfig,
+        learn_affordances,
+        write_reports,
+    )
+    from affordance_ros.core.relation_dataset import read_relations
+
+    data = read_relations(dataset)
+    t0 = time.perf_counter()
+    result = learn_affordances(data, LearningConfig(seed=seed, n_jobs=n_jobs))
+    elapsed = time.perf_counter() - t0
+    result.model.save(out / "model.npz")
+    paths = write_reports(result, out)
+    return {"result": result, "learning_time": elapsed, "paths": paths}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--primitives", required=True, help="Phase I primitives.json")
+    ap.add_argument("--output", default="output/phase2")
+    ap.add_argument("--params", default=str(DEFAULT_PARAMS), help="explorer YAML")
+    ap.add_argument("--preset", choices=sorted(PRESETS))
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--limit", type=int, help="run only the first N trials")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-learn", action="store_true")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+
+    out = Path(args.output)
+    try:
+        cfg, signature = (phase2_config_from_yaml(args.params) if Path(args.params).exists()
+                          else (Phase2Config(), SIGNATURE))
+        if args.preset:
+            cfg = Phase2Config.from_dict({**asdict(cfg), "preset": args.preset})
+        if args.seed is not None:
+            cfg = replace(cfg, seed=args.seed)
+        grasp = select_primitive(load_primitives(args.primitives), signature)
+        dataset = out / "relations.jsonl"
+        n = cfg.trials if args.limit is None else min(args.limit, cfg.trials)
+        print(f"Phase II batch: {n} trials ({cfg.boxes} boxes, {cfg.cylinders} cylinders, "
+              f"{cfg.spheres} spheres in the run), behaviour {grasp.name}, seed {cfg.seed}, "
+              f"{args.workers} worker(s) -> {dataset}", flush=True)
+        res = run_phase2_batch(cfg, grasp, dataset, workers=args.workers, limit=args.limit,
+                               progress=None if args.no_progress else _progress)
+        print(f"executed {res.executed} (resumed past {res.skipped}, {res.planning_failures} "
+              f"unplannable) in {res.wall_time:.1f} s: {res.trials_per_minute:.0f} trials/min",
+              flush=True)
+        for problem in res.problems[:10]:
+            print(f"warning: {problem}", file=sys.stderr)
+        if not args.no_learn:
+            out_learn = learn(dataset, out, cfg.seed)
+            r = out_learn["result"]
+            print(f"learning took {out_learn['learning_time']:.1f} s")
+            print((out / "table_iii.md").read_text() if (out / "table_iii.md").exists()
+                  else "")
+            for ev in (r.computed, r.perfect):
+                if ev is not None:
+                    print(f"effect predictor ({ev.name} features): balanced test accuracy "
+                          f"{ev.test_balanced_accuracy:.3f}")
+    except (ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
