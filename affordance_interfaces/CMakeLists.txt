@@ -27,6 +27,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SpawnObject.srv"
   "srv/GetObjectGroundTruth.srv"
   "srv/RunDiscovery.srv"
+  "srv/CategorizeEffect.srv"
   "action/ExecuteBehavior.action"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )

@@ -3,7 +3,7 @@
 # affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
 explorer:
   ros__parameters:
-    run: phase1                  # phase1 | phase2 | all (phase1 then phase2) | idle
+    run: phase1                  # phase1 | phase2 | check, comma-separated; all | idle
     operator_mode: false         # true on hardware: no sim services, an operator places objects
                                  # and calls ~/object_placed before every trial
     exit_when_done: true
@@ -39,6 +39,10 @@ explorer:
       frames_after_settle: 2     # /perception/objects frames to wait for after placing
       perception_timeout: 10.0   # [s wall]
     train_after_phase2: true     # call the learner's ~/train when Phase II is done
+    check:                       # live /predict_effect checks on new objects (run: check / all)
+      count: 3
+      seed: 1000
+    categorize_service: /affordance_learner/categorize_effect
     learner_train_service: /affordance_learner/train
     trial_object:                # the small object of Phase I
       shape: box

@@ -31,7 +31,12 @@ import numpy as np
 
 from affordance_ros.core.effect_predictor import RBFDecision, softmax
 from affordance_ros.core.effects import EffectCategory
-from affordance_ros.core.entity_features import CHANNELS, ENTITY_LENGTH, entity_feature_names
+from affordance_ros.core.entity_features import (
+    CHANNELS,
+    ENTITY_LENGTH,
+    VISIBILITY_INDEX,
+    entity_feature_names,
+)
 
 MODEL_FORMAT = "affordance_ros/effect_model"
 MODEL_VERSION = 1
@@ -117,6 +122,32 @@ class EffectModel:
         p = np.zeros(len(self.categories))
         p[self.decision.classes.astype(int)] = probs[0]
         return Prediction(cat.id, cat.label, cat.prototype.copy(), p, self.labels)
+
+    def assign_effects(self, effects) -> np.ndarray:
+        """Category id of observed effect vectors (n, ENTITY_LENGTH): per accepted channel the
+        nearest cluster centre (in the channel's standardised units, an object that vanished
+        in its `absent` cluster), then the category of that combination; -1 where the
+        combination was discarded as unpredictable. Same rule as
+        ChannelEffectClustering.assign, from the saved channel structure."""
+        eff = np.atleast_2d(np.asarray(effects, dtype=np.float64))
+        if eff.shape[1] != ENTITY_LENGTH or not np.all(np.isfinite(eff)):
+            raise ModelInputError(f"effects must be finite (n, {ENTITY_LENGTH}), got "
+                                  f"{eff.shape}")
+        accepted = [ch for ch in self.channels if ch["accepted"]]
+        lookup = {tuple(c.channel_clusters[ch["name"]] for ch in accepted): c.id
+                  for c in self.categories}
+        vanished = eff[:, VISIBILITY_INDEX] < -0.5
+        codes = []
+        for ch in accepted:
+            lo, hi = ch["slice"]
+            z = (eff[:, lo:hi] - np.asarray(ch["effect_mean"])) / np.asarray(ch["effect_scale"])
+            centers = np.asarray(ch["centers"], float)
+            code = ((z[:, None, :] - centers[None]) ** 2).sum(-1).argmin(1)
+            if ch.get("absent_cluster") is not None:
+                code[vanished] = int(ch["absent_cluster"])
+            codes.append(code)
+        codes = np.stack(codes, 1) if codes else np.zeros((len(eff), 0), int)
+        return np.array([lookup.get(tuple(int(v) for v in c), -1) for c in codes], int)
 
     # -- files -----------------------------------------------------------------------------
     def arrays(self) -> dict[str, np.ndarray]:

@@ -33,7 +33,7 @@ from affordance_interfaces.msg import (
     RelationInstance,
     TouchSignal,
 )
-from affordance_interfaces.srv import PredictEffect
+from affordance_interfaces.srv import CategorizeEffect, PredictEffect
 from affordance_ros.core.affordance_learning import (
     LearningConfig,
     LearningError,
@@ -87,6 +87,7 @@ class AffordanceLearner(Node):
         self.create_subscription(RelationInstance, "/relation_instances", self.on_relation,
                                  stream_qos(100))
         self.create_service(PredictEffect, "/predict_effect", self.on_predict)
+        self.create_service(CategorizeEffect, "~/categorize_effect", self.on_categorize)
         self.create_service(Trigger, "~/train", self.on_train,
                             callback_group=MutuallyExclusiveCallbackGroup())
         if self.model_path:
@@ -229,6 +230,34 @@ class AffordanceLearner(Node):
         response.prototype_effect = [float(v) for v in pred.prototype]
         response.probabilities = [float(v) for v in pred.probabilities]
         response.category_labels = list(pred.labels)
+        return response
+
+    def on_categorize(self, request, response):
+        """The category an observed effect falls in (checks a prediction against the outcome
+        of executing the behaviour)."""
+        response.category_id = -1
+        model = self.model
+        try:
+            if model is None:
+                raise ModelInputError("no model loaded: set model_path or call "
+                                      "/affordance_learner/train")
+            if request.behavior and request.behavior != model.behavior:
+                raise ModelInputError(f"unknown behaviour {request.behavior!r}: the model "
+                                      f"knows the effects of {model.behavior!r}")
+            if len(request.effect) != ENTITY_LENGTH:
+                raise ModelInputError(f"effect has {len(request.effect)} entries, expected "
+                                      f"{ENTITY_LENGTH}")
+            cid = int(model.assign_effects(np.asarray(request.effect, float))[0])
+        except ModelInputError as exc:
+            response.success, response.message = False, str(exc)
+            self.get_logger().warning(f"~/categorize_effect: {exc}")
+            return response
+        response.success = True
+        response.category_id = cid
+        if cid >= 0:
+            response.category_label = model.categories[cid].label
+        else:
+            response.message = "the effect falls in a combination discarded as unpredictable"
         return response
 
     def close(self) -> None:

@@ -46,7 +46,13 @@ from affordance_interfaces.msg import (
     RelationInstance,
     TouchSignal,
 )
-from affordance_interfaces.srv import GetObjectGroundTruth, RunDiscovery, SpawnObject
+from affordance_interfaces.srv import (
+    CategorizeEffect,
+    GetObjectGroundTruth,
+    PredictEffect,
+    RunDiscovery,
+    SpawnObject,
+)
 from affordance_ros.core.discovery import table_report
 from affordance_ros.core.entity_features import entity_vector
 from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter
@@ -88,6 +94,8 @@ class Explorer(Node):
         self.perception_timeout = float(p("phase2.perception_timeout", 10.0).value)
         self.learner_train = p("learner_train_service", "/affordance_learner/train").value
         self.train_after_phase2 = bool(p("train_after_phase2", True).value)
+        self.check_count = int(p("check.count", 3).value)  # run=check / all: live checks
+        self.check_seed = int(p("check.seed", 1000).value)
         self.object_shape = p("trial_object.shape", "box").value
         self.object_dimensions = list(p("trial_object.dimensions", [0.05, 0.05, 0.07]).value)
         self.object_mass = float(p("trial_object.mass", 0.2).value)
@@ -114,6 +122,10 @@ class Explorer(Node):
         self.truth_client = self.create_client(GetObjectGroundTruth,
                                                f"{sim}/object_ground_truth")
         self.train_client = self.create_client(Trigger, self.learner_train)
+        self.predict_client = self.create_client(PredictEffect, "/predict_effect")
+        self.categorize_client = self.create_client(
+            CategorizeEffect, p("categorize_service",
+                                "/affordance_learner/categorize_effect").value)
         self.relation_pub = self.create_publisher(RelationInstance, "/relation_instances",
                                                   stream_qos(100))
         self.objects_msgs: list[ObjectArray] = []  # frames since the last clear
@@ -201,13 +213,18 @@ class Explorer(Node):
 
     async def explore(self):
         try:
-            if self.run_mode not in ("phase1", "phase2", "all"):
-                raise ExplorerError(f"unknown run mode {self.run_mode!r} (phase1, phase2, "
-                                    f"all, idle)")
-            if self.run_mode in ("phase1", "all"):
+            stages = (["phase1", "phase2", "check"] if self.run_mode == "all"
+                      else [m.strip() for m in self.run_mode.split(",")])
+            unknown = [m for m in stages if m not in ("phase1", "phase2", "check")]
+            if unknown:
+                raise ExplorerError(f"unknown run stage(s) {unknown} (phase1, phase2, check, "
+                                    f"all, idle; comma-separated)")
+            if "phase1" in stages:
                 await self.run_phase1()
-            if self.run_mode in ("phase2", "all"):
+            if "phase2" in stages:
                 await self.run_phase2()
+            if "check" in stages and self.check_count > 0:
+                await self.run_checks()
         except ExplorerError as exc:
             self.get_logger().error(f"exploration stopped: {exc}")
         self.done = True
@@ -343,8 +360,31 @@ class Explorer(Node):
                 return obj, False
             prev = cur
 
-    async def run_phase2(self) -> None:
-        cfg = self.phase2
+    async def grasp_trial(self, trial, grasp, execution_id: int, predict=None):
+        """Place (or wait for) the object, perceive f0, [await predict(f0)], execute the grasp
+        aimed at the perceived object, go home, perceive f_after once it is stable."""
+        truth = await self.place_object(trial, trial.shape, trial.dimensions,
+                                        trial.orientation)
+        await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
+        obj0, world0 = nearest_object(await self.perceive(self.frames_after_settle),
+                                      self.camera_pose, self.object_spot)
+        f0 = entity_vector(self.convolved_touch, object_features(obj0))
+        if predict is not None:
+            await predict(f0)
+        goal = ExecuteBehavior.Goal(behavior=grasp.name, parameters=[trial.alpha],
+                                    execution_id=execution_id)
+        if world0 is not None:
+            goal.use_target = True
+            goal.target.x, goal.target.y = float(world0[0]), float(world0[1])
+            goal.target.z = 0.0  # the primitive keeps its reach height
+            goal.target_half_extent = half_extent_from_widths([s.width for s in obj0.surfaces])
+        result = await self.execute(goal)
+        home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
+        obj1, settled = await self.perceive_stable()
+        f_after = entity_vector(self.convolved_touch, object_features(obj1))
+        return truth, f0, f_after, result, home, settled
+
+    async def grasp_primitive(self):
         deadline = time.monotonic() + self.service_timeout
         while not self.primitives:
             if time.monotonic() > deadline:
@@ -352,9 +392,64 @@ class Explorer(Node):
                                     "start primitive_discovery with a primitives_file)")
             await self.sleep(0.1)
         try:
-            grasp = select_primitive(self.primitives, self.behavior_signature)
+            return select_primitive(self.primitives, self.behavior_signature)
         except ValueError as exc:
             raise ExplorerError(str(exc)) from exc
+
+    async def run_checks(self) -> None:
+        """Live /predict_effect checks: new objects, predict, execute, compare the category of
+        what happened (affordance_learner ~/categorize_effect) with the prediction."""
+        grasp = await self.grasp_primitive()
+        trials = phase2_trials(Phase2Config(seed=self.check_seed, boxes=self.check_count,
+                                            cylinders=0, spheres=0,
+                                            size_min=self.phase2.size_min,
+                                            size_max=self.phase2.size_max,
+                                            alpha_max=self.phase2.alpha_max))
+        log = JsonlWriter(self.output_dir / "checks.jsonl",
+                          {"format": "affordance_ros/predict_checks", "version": 1},
+                          match_keys=("format", "version"))
+        matches = 0
+        try:
+            for k, trial in enumerate(trials, start=1):
+                pred = {}
+
+                async def predict(f0, trial=trial, pred=pred):
+                    req = PredictEffect.Request(behavior=grasp.name,
+                                                parameters=[float(trial.alpha)],
+                                                features=[float(v) for v in f0])
+                    pred["res"] = await self.call(self.predict_client, req, "predict_effect")
+
+                _, f0, f_after, result, _, _ = await self.grasp_trial(
+                    trial, grasp, 300001 + trial.index, predict)
+                p = pred["res"]
+                if not p.success:
+                    raise ExplorerError(f"/predict_effect failed: {p.message}")
+                obs = await self.call(self.categorize_client, CategorizeEffect.Request(
+                    behavior=grasp.name, effect=(f_after - f0).tolist()), "categorize effect")
+                match = obs.success and obs.category_id == p.category_id
+                matches += int(match)
+                log.append({"trial": trial.index, "shape": trial.shape,
+                            "dimensions": list(trial.dimensions), "alpha": trial.alpha,
+                            "predicted": {"id": p.category_id, "label": p.category_label,
+                                          "probabilities": list(p.probabilities)},
+                            "observed": {"id": obs.category_id, "label": obs.category_label,
+                                         "message": obs.message},
+                            "match": bool(match), "grasp": result.summary,
+                            "features_before": f0.tolist(), "effect": (f_after - f0).tolist()})
+                self.get_logger().info(
+                    f"[check {k}/{len(trials)}] box {np.round(trial.dimensions, 2).tolist()} m, "
+                    f"alpha {trial.alpha:+.2f}: predicted '{p.category_label}' "
+                    f"(p={max(p.probabilities) if p.probabilities else 0:.2f}), observed "
+                    f"'{obs.category_label or obs.message}' -> "
+                    f"{'MATCH' if match else 'MISMATCH'}")
+        finally:
+            log.close()
+        self.get_logger().info(f"predict_effect checks: {matches}/{len(trials)} predictions "
+                               f"matched the executed grasp")
+
+    async def run_phase2(self) -> None:
+        cfg = self.phase2
+        grasp = await self.grasp_primitive()
         try:
             writer = RelationWriter(self.output_dir / "relations.jsonl", source="graph",
                                     config={"phase2": asdict(cfg), "behavior": grasp.name})
@@ -369,24 +464,8 @@ class Explorer(Node):
         t_start = time.monotonic()
         try:
             for k, trial in enumerate(todo, start=1):
-                truth = await self.place_object(trial, trial.shape, trial.dimensions,
-                                                trial.orientation)
-                await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
-                obj0, world0 = nearest_object(await self.perceive(self.frames_after_settle),
-                                              self.camera_pose, self.object_spot)
-                f0 = entity_vector(self.convolved_touch, object_features(obj0))
-                goal = ExecuteBehavior.Goal(behavior=grasp.name, parameters=[trial.alpha],
-                                            execution_id=200001 + trial.index)
-                if world0 is not None:
-                    goal.use_target = True
-                    goal.target.x, goal.target.y = float(world0[0]), float(world0[1])
-                    goal.target.z = 0.0  # the primitive keeps its reach height
-                    goal.target_half_extent = half_extent_from_widths(
-                        [s.width for s in obj0.surfaces])
-                result = await self.execute(goal)
-                home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
-                obj1, settled = await self.perceive_stable()
-                f_after = entity_vector(self.convolved_touch, object_features(obj1))
+                truth, f0, f_after, result, home, settled = await self.grasp_trial(
+                    trial, grasp, 200001 + trial.index)
                 rec = RelationRecord(
                     trial.index, grasp.name, [trial.alpha], f0.tolist(), f_after.tolist(),
                     seed=trial.seed, shape=trial.shape if truth is not None else "",

@@ -164,3 +164,18 @@ def test_structureless_effects_give_no_categories():
     with pytest.raises(LearningError, match="1 predictable effect category"):
         learn_affordances(generate_dataset(200, seed=1), LearningConfig(accuracy_threshold=1.0,
                                                                         n_opt=1))
+
+
+def test_saved_model_assigns_effects_like_the_fitted_clustering(learned, tmp_path):
+    """An observed effect gets the same category from the saved model file (what the
+    learner's ~/categorize_effect answers) as from the fitted clustering."""
+    from affordance_ros.core.effect_model import EffectModel, ModelInputError
+
+    ds, res = learned
+    path = res.model.save(tmp_path / "m.npz")
+    model = EffectModel.load(path)
+    ids = model.assign_effects(ds.effect)
+    np.testing.assert_array_equal(ids, res.clustering.assign(ds.effect))
+    assert len(set(ids.tolist()) - {-1}) == len(model.categories)
+    with pytest.raises(ModelInputError, match="effects must be finite"):
+        model.assign_effects(np.zeros((1, 5)))

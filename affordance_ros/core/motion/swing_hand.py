@@ -186,7 +186,8 @@ class SwingHandPlan:
         ph = ", ".join(f"{p.name} {p.start:.2f}-{p.end:.2f} s" for p in self.phases)
         off = ("never" if self.reflex_disable_time < 0
                else f"at {self.reflex_disable_time:.2f} s")
-        return (f"{self.behavior} V={self.speed:.3f} m/s (planned peak {self.reach_peak_speed:.3f}),"
+        return (f"{self.behavior} V={self.speed:.3f} m/s "
+                f"(planned peak {self.reach_peak_speed:.3f}),"
                 f" alpha={self.alpha:.3f} rad, {'fist' if self.hand_clenched else 'open'} hand,"
                 f" reflex disabled {off}; {ph}")
 

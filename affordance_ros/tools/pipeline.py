@@ -1,0 +1,238 @@
+"""The main job: the whole developmental pipeline in simulation, through the node graph.
+
+    python -m affordance_ros.tools.pipeline [--preset quick|default|paper] [--output DIR]
+
+Stages (every node a separate process in one isolated DDS domain, `session_recorder`
+recording the session to MCAP from start to end):
+
+1. Phase I through the graph: `explorer` (run=phase1) drives sim_bridge, tactile_preprocessor
+   and motion_controller; `primitive_discovery` assembles the executions and discovers the
+   primitives (<out>/phase1: primitives.json, Table I, Figure 5).
+2. Phase II: the first trials of the Phase II schedule in batch mode (in-process PyBullet
+   workers, same core, same trial seeds) for the size of the learning set, then the next ones
+   through the graph (`explorer` run=phase2: perceive with range_features, grasp, home,
+   perceive, publish /relation_instances) into the same dataset; `affordance_learner` learns
+   from it (~/train: Algorithm 2 + the effect predictor; <out>/phase2 reports and model.npz).
+3. Live checks: new objects, /predict_effect, execute the grasp, compare categories.
+4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
+
+Presets (graph trials take real time: ~9 Phase I executions/min, ~6 Phase II trials/min):
+quick (~3-4 min), default (~15 min), paper (the paper's sizes: Phase I 300+100 and Phase II
+2000/400/400 in batch mode, a few graph trials of each; about an hour).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+PRESETS = {
+    # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
+    # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
+    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="quick", p2_batch=90,
+                  p2_graph=2, checks=2),
+    "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=420,
+                    p2_graph=10, checks=3),
+    "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2790,
+                  p2_graph=10, checks=5),
+}
+SIM_TIME = {"use_sim_time": True}
+EXCLUDE_TOPICS = ["^/perception/debug_image$", "^/parameter_events$", "^/camera/depth/image$",
+                  "^/camera/confidence$", "^/rosout$"]
+
+
+def log(msg: str) -> None:
+    print(f"[pipeline {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+class Stage:
+    def __init__(self, name: str, timings: dict):
+        self.name, self.timings = name, timings
+
+    def __enter__(self):
+        log(f"=== {self.name} ===")
+        self.t0 = time.monotonic()
+        return self
+
+    def __exit__(self, *exc):
+        self.timings[self.name] = round(time.monotonic() - self.t0, 1)
+        log(f"=== {self.name}: {self.timings[self.name]:.0f} s ===")
+
+
+def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
+    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.tools.cell_demo import config_file
+    from affordance_ros.tools.graph import NodeProcess, NodeProcessError, isolated_domain
+    from affordance_ros.tools.phase1_batch import main as phase1_batch_main
+    from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
+
+    p = PRESETS[preset]
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    timings: dict = {}
+    dirs = {k: out / k for k in ("phase1", "phase2", "explorer", "logs")}
+    p2cfg, _ = phase2_config_from_yaml(config_file("explorer"))
+    p2cfg = replace(Phase2Config.from_dict({**asdict(p2cfg), "preset": p["p2_preset"]}),
+                    seed=seed)
+    n_p2 = p["p2_batch"] + p["p2_graph"]
+    run_config = {"preset": preset, "seed": seed, "workers": workers, **p,
+                  "phase2_config": asdict(p2cfg)}
+    (out / "run.json").write_text(json.dumps(run_config, indent=2))
+    log(f"preset {preset}: output {out}")
+    nodes: list[NodeProcess] = []
+    t_start = time.monotonic()
+    with isolated_domain() as domain:
+        def launch(exe, params=None, config=True):
+            node = NodeProcess(exe, domain_id=domain,
+                               params_files=[config_file(exe)] if config else [],
+                               parameters=params or {}, log_dir=dirs["logs"] / exe).start()
+            nodes.append(node)
+            return node
+
+        try:
+            with Stage("start the graph", timings):
+                launch("session_recorder", {"output_dir": str(out), "bag_name": "session",
+                                            "exclude": EXCLUDE_TOPICS})
+                launch("sim_bridge", {"real_time_factor": 1.0, "camera_rate": 5.0,
+                                      "seed": seed})
+                launch("tactile_preprocessor", SIM_TIME)
+                launch("range_features", SIM_TIME)
+                launch("motion_controller", SIM_TIME)
+                launch("primitive_discovery", {**SIM_TIME, "output_dir": str(dirs["phase1"])})
+                launch("affordance_learner", {
+                    "dataset_path": str(dirs["explorer"] / "relations.jsonl"),
+                    "model_output_path": str(dirs["phase2"] / "model.npz"),
+                    "report_dir": str(dirs["phase2"]), "learning.seed": seed})
+                time.sleep(2.0)
+                for n in nodes:
+                    n.assert_alive()
+
+            if sum(p["p1_batch"]):
+                with Stage("Phase I batch (paper size)", timings):
+                    code = phase1_batch_main([
+                        "--output", str(dirs["phase1"] / "batch"), "--seed", str(seed),
+                        "--open-trials", str(p["p1_batch"][0]),
+                        "--clenched-trials", str(p["p1_batch"][1]), "--workers", str(workers)])
+                    if code:
+                        raise RuntimeError("Phase I batch failed")
+
+            with Stage("Phase I through the graph", timings):
+                explorer = launch("explorer", {
+                    "run": "phase1", "output_dir": str(dirs["explorer"]), "phase1.seed": seed,
+                    "phase1.open_trials": p["p1_graph"][0],
+                    "phase1.clenched_trials": p["p1_graph"][1]})
+                explorer.wait(timeout=3600)
+                timings["phase1_graph_executions"] = sum(p["p1_graph"])
+            # The graph's discovery is what motion_controller executes (/behaviors/primitives)
+            primitives = load_primitives(dirs["phase1"] / "primitives.json")
+            grasp = select_primitive(primitives, SIGNATURE)
+            log(f"{len(primitives)} primitives; the grasp is {grasp.name} "
+                f"(V {grasp.parent_speed_median:.3f} m/s)")
+
+            with Stage("Phase II batch", timings):
+                res = run_phase2_batch(p2cfg, grasp, dirs["explorer"] / "relations.jsonl",
+                                       workers=workers, limit=p["p2_batch"],
+                                       progress=_progress)
+                timings["phase2_batch_trials_per_min"] = round(res.trials_per_minute, 1)
+                log(f"{res.executed} batch trials, {res.trials_per_minute:.0f} trials/min, "
+                    f"{res.planning_failures} unplannable")
+
+            with Stage("Phase II through the graph + learning + live checks", timings):
+                explorer = launch("explorer", {
+                    "run": "phase2,check", "output_dir": str(dirs["explorer"]),
+                    "trial_limit": n_p2, "phase2.preset": p["p2_preset"], "phase2.seed": seed,
+                    "check.count": p["checks"]})
+                explorer.wait(timeout=7200)
+        except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
+            log(f"FAILED: {exc}")
+            _stop(nodes)
+            return 1
+        with Stage("stop the graph", timings):
+            problems = _stop(nodes)
+    timings["total"] = round(time.monotonic() - t_start, 1)
+    (out / "timings.json").write_text(json.dumps(timings, indent=2))
+    checks = _checks(dirs["explorer"] / "checks.jsonl")
+    report = _report(out, dirs, run_config, timings, checks)
+    log(f"report: {report}")
+    log(f"recording: {out / 'session'}")
+    if problems:
+        log("node shutdown problems:\n" + "\n".join(problems))
+        return 1
+    return 0
+
+
+def _progress(iterable, total):
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc="Phase II batch trials", unit="trial",
+                mininterval=5.0, file=sys.stderr)
+
+
+def _stop(nodes) -> list[str]:
+    problems = []
+    for n in reversed(nodes):
+        try:
+            n.stop(timeout=20.0)
+        except Exception as exc:  # report every node
+            problems.append(str(exc)[:2000])
+    return problems
+
+
+def _checks(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines()[1:]:
+        c = json.loads(line)
+        dims = "x".join(f"{v:.2f}" for v in c["dimensions"])
+        out.append({"object": f"{c['shape']} {dims} m, alpha {c['alpha']:+.2f}",
+                    "predicted": c["predicted"]["label"],
+                    "outcome": c["observed"]["label"] or c["observed"]["message"],
+                    "match": c["match"],
+                    "p(predicted)": round(max(c["predicted"]["probabilities"] or [0]), 2)})
+    return out
+
+
+def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dict]) -> Path:
+    from affordance_ros.tools.report import write_report
+
+    scene = None
+    try:  # a range image of a Phase II-like scene with the detected objects and surfaces
+        from affordance_ros.core.scene_figure import demo_scene_figure
+
+        scene = out / "scene.png"
+        demo_scene_figure(scene)
+    except Exception as exc:  # the report says "not run"
+        log(f"scene figure skipped: {exc}")
+        scene = None
+    bench = Path("output/benchmarks/benchmarks.json")
+    rep = write_report(out / "report", phase1_dir=dirs["phase1"], phase2_dir=dirs["phase2"],
+                       scene_png=scene, config=config, timings=timings,
+                       benchmarks=bench if bench.exists() else None, predict_checks=checks)
+    for k, v in rep.headline.items():
+        log(f"  {k}: {v}")
+    return rep.markdown
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="default")
+    ap.add_argument("--quick", action="store_const", const="quick", dest="preset")
+    ap.add_argument("--paper", action="store_const", const="paper", dest="preset")
+    ap.add_argument("--output", default=None, help="default: output/<preset>")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.output or f"output/{args.preset}")
+    return run(args.preset, out, args.seed, args.workers)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,121 @@
+"""Phase II and /predict_effect through the real node graph: sim_bridge, tactile_preprocessor,
+range_features, motion_controller, primitive_discovery (discovered primitives from a file),
+affordance_learner (a model learnt from batch Phase II trials) and the explorer, which runs
+Phase II trials and live checks: perceive a new object, /predict_effect, execute the grasp,
+categorise what happened."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.graph, pytest.mark.sim]
+
+SIM_TIME = {"use_sim_time": True}
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory):
+    """Phase I batch (seed 7, 10 + 3 trials) -> primitives; Phase II batch (90 trials) ->
+    a model. In-process, the same cores as the graph."""
+    from affordance_ros.core.affordance_learning import LearningConfig, learn_affordances
+    from affordance_ros.core.discovery import discover_primitives, save_primitives
+    from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
+    from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.core.relation_dataset import read_relations
+
+    out = tmp_path_factory.mktemp("learned")
+    run_phase1_batch(Phase1Config(seed=7, open_trials=10, clenched_trials=3),
+                     out / "executions.jsonl", workers=2)
+    prims = discover_primitives(load_phase1_dataset(out / "executions.jsonl").executions())
+    save_primitives(prims, out / "primitives.json")
+    grasp = select_primitive(prims, "open off->on reflex towards_object")
+    cfg = Phase2Config(seed=3, boxes=60, cylinders=15, spheres=15)
+    res = run_phase2_batch(cfg, grasp, out / "relations.jsonl", workers=2)
+    assert res.executed + res.planning_failures == 90
+    result = learn_affordances(read_relations(out / "relations.jsonl"),
+                               LearningConfig(n_train=60, n_test=20, n_opt=2,
+                                              learning_curve=(), perfect_baseline=False,
+                                              n_jobs=2, min_category_size=5,
+                                              balance="class_weight"))
+    result.model.save(out / "model.npz")
+    return out, grasp, result
+
+
+def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, probe,
+                                                               share_dir, tmp_path):
+    from affordance_interfaces.msg import RelationInstance
+    from affordance_interfaces.srv import CategorizeEffect, PredictEffect, SpawnObject
+    from affordance_ros.core.effect_model import EffectModel
+    from affordance_ros.core.relation_dataset import read_relations
+    from affordance_ros.nodes.common import stream_qos
+
+    out, grasp, result = learned
+    model = EffectModel.load(out / "model.npz")
+    config = share_dir / "config"
+    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
+           parameters={"real_time_factor": 1.0, "camera_rate": 5.0, "status_period": 0.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
+           parameters=SIM_TIME)
+    launch("range_features", params_files=[config / "range_features.yaml"],
+           parameters=SIM_TIME)
+    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+           parameters=SIM_TIME)
+    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+           parameters={**SIM_TIME, "output_dir": str(tmp_path / "phase1"),
+                       "primitives_file": str(out / "primitives.json")})
+    launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
+           parameters={"model_path": str(out / "model.npz")})
+    relations = probe.collect(RelationInstance, "/relation_instances", stream_qos(100))
+    predict = probe.node.create_client(PredictEffect, "/predict_effect")
+    categorize = probe.node.create_client(CategorizeEffect,
+                                          "/affordance_learner/categorize_effect")
+    probe.wait_for_service(predict, timeout=30.0)
+
+    # --- documented errors, the node keeps serving
+    bad = probe.call(predict, PredictEffect.Request(behavior="juggle", parameters=[0.0]))
+    assert not bad.success and "unknown behaviour 'juggle'" in bad.message
+    bad = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0],
+                                                    features=[0.0] * 5))
+    assert not bad.success and "features have 5 entries" in bad.message
+    bad = probe.call(categorize, CategorizeEffect.Request(effect=[0.0] * 3))
+    assert not bad.success and "effect has 3 entries" in bad.message
+
+    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
+                      parameters={"run": "phase2,check", "trial_limit": 2,
+                                  "train_after_phase2": False, "check.count": 2,
+                                  "output_dir": str(tmp_path / "explorer"),
+                                  "phase2.seed": 5})
+    probe.wait_matched(relations, timeout=30.0)
+    explorer.wait(timeout=240.0)
+    log = explorer.output()
+    assert "[Phase II 2/2]" in log and "predict_effect checks:" in log, log[-3000:]
+
+    # Phase II relation instances: in the dataset and on the wire, consistent
+    ds = read_relations(tmp_path / "explorer" / "relations.jsonl")
+    assert len(ds) == 2 and set(ds.behavior) == {grasp.name}
+    probe.wait_until(lambda: len(relations) >= 2, 10.0, "/relation_instances")
+    np.testing.assert_allclose([list(m.effect) for m in relations[:2]], ds.effect)
+    assert all(ds.features_before[:, 1] == 1.0)  # the placed object was seen before acting
+
+    # live checks: the explorer's predicted category is the model's for that f0 and alpha,
+    # and the observed category is the model's category of the effect the grasp produced
+    checks = [json.loads(line) for line in
+              (tmp_path / "explorer" / "checks.jsonl").read_text().splitlines()[1:]]
+    assert len(checks) == 2
+    for c in checks:
+        expected = model.predict(c["features_before"], [c["alpha"]])
+        assert c["predicted"]["id"] == expected.category_id
+        assert c["observed"]["id"] == int(model.assign_effects(c["effect"])[0])
+        assert c["match"] == (c["predicted"]["id"] == c["observed"]["id"])
+
+    # /predict_effect on the object in view (empty features = /perception/objects)
+    spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")
+    assert probe.call(spawn, SpawnObject.Request(shape="box", dimensions=[0.09, 0.09, 0.12],
+                                                 clear_existing=True), timeout=20.0).success
+    probe.spin_for(1.5)  # a few camera frames of the new scene
+    res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
+    assert res.success, res.message
+    assert 0 <= res.category_id < len(model.categories)
+    assert res.category_label == model.categories[res.category_id].label
+    assert sum(res.probabilities) == pytest.approx(1.0)
