@@ -119,3 +119,53 @@ def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, p
     assert 0 <= res.category_id < len(model.categories)
     assert res.category_label == model.categories[res.category_id].label
     assert sum(res.probabilities) == pytest.approx(1.0)
+
+
+def test_hardware_swap_standin_driver_operator_mode(learned, launch, probe, share_dir,
+                                                     tmp_path):
+    """sim_bridge replaced by standin_driver (no PyBullet, wall-clock time, no sim-only
+    services): the explorer in operator mode, perception and /predict_effect work unchanged."""
+    from std_srvs.srv import Trigger
+
+    from affordance_interfaces.srv import PredictEffect, SpawnObject
+
+    out, grasp, _ = learned
+    config = share_dir / "config"
+    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
+           parameters={"camera_rate": 5.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
+    launch("range_features", params_files=[config / "range_features.yaml"])
+    launch("motion_controller", params_files=[config / "motion_controller.yaml"])
+    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+           parameters={"output_dir": str(tmp_path / "phase1"),
+                       "primitives_file": str(out / "primitives.json")})
+    launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
+           parameters={"model_path": str(out / "model.npz")})
+    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
+                      parameters={"run": "check", "operator_mode": True, "check.count": 1,
+                                  "output_dir": str(tmp_path / "explorer")})
+    place = probe.node.create_client(SpawnObject, "/standin_driver/place_object")
+    placed = probe.node.create_client(Trigger, "/explorer/object_placed")
+    predict = probe.node.create_client(PredictEffect, "/predict_effect")
+    probe.wait_for_service(placed, timeout=30.0)
+    probe.spin_for(1.0)
+    names = {n for n, _ in probe.node.get_service_names_and_types()}
+    assert not any(n.startswith("/sim_bridge/") for n in names), sorted(names)
+    assert "/explorer/object_placed" in names
+
+    # the operator puts a box at the spot and says so
+    assert probe.call(place, SpawnObject.Request(shape="box", dimensions=[0.1, 0.1, 0.15]),
+                      timeout=20.0).success
+    probe.spin_for(1.0)
+    res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
+    assert res.success, res.message  # perceived features of the stand-in's camera
+    probe.wait_until(lambda: "operator: place the object" in explorer.output(), 30.0,
+                     "the explorer asking the operator")
+    assert probe.call(placed, Trigger.Request(), timeout=10.0).success
+    explorer.wait(timeout=120.0)
+    log = explorer.output()
+    assert "operator: place the object" in log and "[check 1/1]" in log, log[-3000:]
+    (check,) = [json.loads(line) for line in
+                (tmp_path / "explorer" / "checks.jsonl").read_text().splitlines()[1:]]
+    assert check["features_before"][1] == 1.0  # the box was seen
+    assert check["predicted"]["label"] and "done" in check["grasp"]
