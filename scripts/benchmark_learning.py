@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,10 @@ def main() -> int:
                     help="class_weight (default here): the paper-size 2200-row training set "
                          "with balanced class weights; subsample: every category cut to the "
                          "smallest (the node's default; far fewer rows on skewed data)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time the learning stage this many times (the extra runs skip the "
+                         "perfect-feature baseline and the learning curve); median reported")
+    ap.add_argument("--json", help="write the figures here (machine-readable)")
     args = ap.parse_args()
 
     if args.dataset:
@@ -69,6 +74,14 @@ def main() -> int:
     result = learn_affordances(data, cfg, source=source)
     total = time.perf_counter() - t0
     tm = result.timings
+    stage_times = [tm["learning_stage_s"]]
+    for _ in range(args.repeat - 1):
+        again = learn_affordances(data, replace(cfg, learning_curve=(), perfect_baseline=False))
+        stage_times.append(again.timings["learning_stage_s"])
+    if args.repeat > 1:
+        print(f"learning stage over {args.repeat} runs: median "
+              f"{float(np.median(stage_times)):.1f} s (runs: "
+              f"{', '.join(f'{t:.1f}' for t in stage_times)})")
     print("\n== learning stage (Algorithm 2 + predictor search)")
     print(f"Algorithm 2: {tm['algorithm2_s']:.1f} s; predictor {cfg.search} search "
           f"{tm['predictor_search_s']:.1f} s (+ final fit and calibration: "
@@ -92,12 +105,15 @@ def main() -> int:
     methods = ["coarse_to_fine", "halving"] + ([] if args.skip_grid else ["grid"])
     print("| search | points | time [s] | log2 C | log2 gamma | cv bal. acc. | test bal. acc. |")
     print("|---|---|---|---|---|---|---|")
+    searches = {}
     for m in methods:
         p = EffectPredictor(search=m, n_jobs=args.n_jobs, random_state=args.seed,
                             class_weight="balanced" if args.balance == "class_weight" else None,
                             calibrate=False).fit(x[tr], y[tr])
         s = p.search_
         acc = balanced_accuracy_score(y[te], p.predict(x[te]))
+        searches[m] = {"points": s.evaluated, "seconds": s.seconds, "cv": s.score,
+                       "test_balanced_accuracy": acc}
         print(f"| {m} | {s.evaluated} | {s.seconds:.1f} | {np.log2(s.C):.1f} | "
               f"{np.log2(s.gamma):.1f} | {s.score:.3f} | {acc:.3f} |", flush=True)
 
@@ -122,6 +138,17 @@ def main() -> int:
           f"vectors; target median <= 0.5 ms); sklearn SVC.predict alone: median "
           f"{percentile_ms(ref, 50):.3f} ms")
 
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps({
+            "instances": len(data), "learning_stage_s": stage_times, "timings": tm,
+            "total_s": total, "categories": len(result.clustering.categories_),
+            "test_balanced_accuracy": result.computed.test_balanced_accuracy,
+            "perfect_test_balanced_accuracy":
+                result.perfect.test_balanced_accuracy if result.perfect else None,
+            "searches": searches, "predict_median_ms": percentile_ms(lat, 50),
+            "predict_p99_ms": percentile_ms(lat, 99), "predict_calls": args.calls}, indent=2))
     if args.out:
         out = Path(args.out)
         paths = write_reports(result, out)

@@ -64,6 +64,7 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=300, help="timed frames per scene (>= 200)")
     ap.add_argument("--renders", type=int, default=20, help="pre-rendered noise draws")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", help="write the figures here (machine-readable)")
     args = ap.parse_args()
     if args.frames < 200:
         ap.error("--frames must be >= 200 (p99 needs them)")
@@ -76,6 +77,7 @@ def main() -> int:
     print(f"{'scene':<34}{'found':>6}{'median':>9}{'p90':>8}{'p99':>8}{'max':>8}"
           f"{'p99/med':>9}{'cpu med':>9}{'cpu p99':>9}   [ms, wall clock; cpu = process time]")
     ok = True
+    figures = {}
     try:
         for n in (1, 5):
             frames = render(cell, n, args.renders)
@@ -87,12 +89,19 @@ def main() -> int:
                 cmed, cp99 = np.percentile(cpu, [50, 99])
                 print(f"{f'{n} object(s), {label}':<34}{found:>6}{med:>9.2f}{p90:>8.2f}"
                       f"{p99:>8.2f}{ms.max():>8.2f}{p99 / med:>9.2f}{cmed:>9.2f}{cp99:>9.2f}")
+                figures[f"{n}_objects_{'pose' if p is not None else 'plane_fit'}"] = {
+                    "found": found, "median_ms": med, "p90_ms": p90, "p99_ms": p99,
+                    "max_ms": float(ms.max()), "cpu_median_ms": cmed, "frames": args.frames}
                 if p is not None:
                     target = 5.0 if n == 1 else 8.0
                     ok &= bool(med <= target and p99 < 3 * med and found == n)
     finally:
         cell.close()
     print("targets (pose; median <= 5 / 8 ms, p99 < 3 x median):", "met" if ok else "MISSED")
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps({"scenes": figures, "targets_met": ok}, indent=2))
     return 0
 
 

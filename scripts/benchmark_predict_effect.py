@@ -51,6 +51,7 @@ def main() -> int:
     ap.add_argument("--calls", type=int, default=1000)
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--serve-setbool", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--json", help="write the figures here (machine-readable)")
     args, _ros_args = ap.parse_known_args()  # the server gets --ros-args from NodeProcess
     if args.serve_setbool:
         return serve_setbool()
@@ -118,6 +119,12 @@ def main() -> int:
     print(f"  /predict_effect (affordance_learner): median {mp:.3f} ms, p99 {pp:.3f} ms")
     print(f"  bare std_srvs/SetBool:                median {mb:.3f} ms, p99 {pb:.3f} ms")
     print(f"  difference of medians {mp - mb:+.3f} ms (target <= 1 ms)")
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps({
+            "calls": args.calls, "predict_median_ms": mp, "predict_p99_ms": pp,
+            "setbool_median_ms": mb, "setbool_p99_ms": pb}, indent=2))
     tmp.cleanup()
     return 0
 

@@ -67,8 +67,10 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[30.0, 54.0, 100.0, 200.0])
+    parser.add_argument("--json", help="write the figures here (machine-readable)")
     args = parser.parse_args()
     frames, (position, orientation) = render_frames()
+    figures = {}
     print(f"range_features node, {len(frames)} distinct 176x144 frames of one box, "
           f"{args.runs} runs x {args.seconds:g} s per rate")
     with isolated_domain() as domain, GraphProbe(domain, "range_benchmark") as probe:
@@ -97,10 +99,17 @@ def main() -> None:
                     runs.append(one_run(probe, pubs, frames, rate, args.seconds, t0))
                     t0 += args.seconds + 10.0
                 answered = [a for a, _ in runs]
+                figures[f"{rate:g}"] = {"answered": answered, "achieved": [r for _, r in runs]}
                 achieved = statistics.median(r for _, r in runs)
                 print(f"  {rate:5.0f} frames/s asked ({achieved:5.1f} achieved): "
                       f"{100 * statistics.median(answered):5.1f}% answered "
                       f"(runs: {', '.join(f'{100 * a:.0f}%' for a in answered)})")
+
+    if args.json:
+        import json
+        from pathlib import Path
+
+        Path(args.json).write_text(json.dumps(figures, indent=2))
 
 
 if __name__ == "__main__":

@@ -137,6 +137,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
     parser.add_argument("--publisher", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--json", help="write the figures here (machine-readable)")
     args, _ = parser.parse_known_args()  # the publisher process also gets --ros-args
     if args.publisher:
         return publisher_main(args.duration)
@@ -154,6 +155,9 @@ def main() -> int:
           f"{statistics.median(r['mb_per_s'] for r in results):.2f} MB/s, recorder CPU "
           f"{statistics.median(r['cpu'] for r in results) * 100:.0f} % of a core; "
           f"runs with drops: {sum(1 for r in results if r['dropped'])}/{len(results)}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"runs": results, "duration": args.duration,
+                                               "compression": args.compression}, indent=2))
     return 0
 
 

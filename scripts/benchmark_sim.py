@@ -76,6 +76,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=10.0, help="sim seconds per RTF run")
+    parser.add_argument("--json", help="write the figures here (machine-readable)")
     args = parser.parse_args()
     cell = SimCell(seed=0)
 
@@ -100,11 +101,18 @@ def main() -> int:
     print(f"camera frame (render + depth + confidence + noise): "
           f"{statistics.median(frames):6.2f} ms median")
 
+    figures = {"step_rate_idle": idle, "step_rate_press": press, "camera_frame_ms": frames,
+               "rtf": {}}
     for hz in (2.0, 10.0):
         rtf = [control_loop_rtf(cell, args.seconds, hz) for _ in range(max(1, args.runs // 2))]
         print(f"real-time factor, 240 Hz steps + joints/tactile each step + camera {hz:4.0f} Hz: "
               f"{statistics.median(rtf):6.1f}x")
+        figures["rtf"][str(hz)] = rtf
     cell.close()
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps(figures, indent=2))
     return 0
 
 

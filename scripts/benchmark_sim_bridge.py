@@ -57,9 +57,11 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--camera-rates", type=float, nargs="+", default=[2.0, 10.0])
+    parser.add_argument("--json", help="write the figures here (machine-readable)")
     args = parser.parse_args()
     print(f"sim_bridge over DDS, real_time_factor 0, joints + tactile at 240 Hz, "
           f"{args.runs} runs x {args.seconds:g} s")
+    figures = {}
     for all_streams in (False, True):
         who = ("one Python subscriber on every stream" if all_streams
                else "subscribers on camera + /clock only (joint/tactile published, unread)")
@@ -67,6 +69,8 @@ def main() -> None:
         for rate in args.camera_rates:
             results = [one_run(rate, args.seconds, all_streams) for _ in range(args.runs)]
             rtfs = [r[0] for r in results]
+            figures[f"{'all_streams' if all_streams else 'camera_only'}_{rate:g}hz"] = {
+                "rtf": rtfs, "received": [r[1] for r in results] if all_streams else None}
             runs = ", ".join(f"{x:.1f}" for x in rtfs)
             line = (f"   camera {rate:4g} Hz: real-time factor median "
                     f"{statistics.median(rtfs):5.1f}x (runs: {runs})")
@@ -74,6 +78,12 @@ def main() -> None:
                 received = statistics.median(r[1] for r in results)
                 line += f"; joint/tactile messages received: median {100 * received:.0f}%"
             print(line)
+
+    if args.json:
+        import json
+        from pathlib import Path
+
+        Path(args.json).write_text(json.dumps(figures, indent=2))
 
 
 if __name__ == "__main__":
