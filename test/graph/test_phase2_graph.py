@@ -149,9 +149,11 @@ def test_hardware_swap_standin_driver_operator_mode(learned, launch, probe, shar
     predict = probe.node.create_client(PredictEffect, "/predict_effect")
     probe.wait_for_service(placed, timeout=30.0)
     probe.spin_for(1.0)
-    names = {n for n, _ in probe.node.get_service_names_and_types()}
-    assert not any(n.startswith("/sim_bridge/") for n in names), sorted(names)
-    assert "/explorer/object_placed" in names
+    # no sim-only service has a server (the explorer's clients for them stay unanswered)
+    for name in ("reset", "spawn_object", "object_ground_truth"):
+        client = probe.node.create_client(Trigger if name == "reset" else SpawnObject,
+                                          f"/sim_bridge/{name}")
+        assert not client.service_is_ready(), name
 
     # the operator puts a box at the spot and says so
     assert probe.call(place, SpawnObject.Request(shape="box", dimensions=[0.1, 0.1, 0.15]),
