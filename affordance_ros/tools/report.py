@@ -197,13 +197,15 @@ def _section_config(doc: Doc, config: dict | None, timings: dict | None, rep: Re
         doc.not_run("Configuration (none given)")
         rep.not_run.append("configuration")
     if timings:
-        rows, total = [], 0.0
+        rows, figures, total = [], [], 0.0
         for stage, v in timings.items():
             extra = ""
             if isinstance(v, dict):
                 extra = ", ".join(f"{k} {_fmt(x)}" for k, x in v.items() if k != "seconds")
                 v = v.get("seconds")
-            if isinstance(v, (int, float)):
+            if _is_figure_key(stage):  # a count or a rate the pipeline logged, not a time
+                figures.append([stage, _fmt(v)])
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
                 if stage != "total":
                     total += float(v)
                 rows.append([stage, f"{float(v):.1f}", extra])
@@ -212,9 +214,15 @@ def _section_config(doc: Doc, config: dict | None, timings: dict | None, rep: Re
         if "total" not in timings and total > 0:
             rows.append(["total (sum)", f"{total:.1f}", ""])
         doc.table(["stage", "wall time [s]", "notes"], rows, "Stage timings")
+        if figures:
+            doc.table(["figure", "value"], figures, "Counts and rates logged by the run")
     else:
         doc.not_run("Stage timings (none given)")
         rep.not_run.append("timings")
+
+
+def _is_figure_key(key: str) -> bool:
+    return bool(re.search(r"per_min|per_s|_executions$|_trials$|_count$|count_", key))
 
 
 def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report) -> None:

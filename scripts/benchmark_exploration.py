@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Exploration throughput in batch mode (in-process PyBullet, no DDS): Phase I swing-hand
+executions/min (core.phase1.run_phase1_batch) and Phase II grasp trials/min
+(core.phase2.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
+
+Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
+trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered from
+this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no grasp).
+
+    source scripts/env.sh && flock /tmp/affordance_cpu.lock \
+        python scripts/benchmark_exploration.py [--runs 3] [--phase1-trials 20] [--phase2-trials 12]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from affordance_ros.core.discovery import discover_primitives, load_primitives  # noqa: E402
+from affordance_ros.core.phase1 import (  # noqa: E402
+    Phase1Config,
+    load_phase1_dataset,
+    run_phase1_batch,
+)
+
+GRASP_SIGNATURE = "open off->on reflex towards_object"
+
+
+def phase1_runs(trials: int, runs: int, workers: list[int], tmp: Path) -> tuple[dict, list]:
+    rates = {w: [] for w in workers}
+    datasets = []
+    n_open = trials - trials // 4
+    for k in range(runs):
+        cfg = Phase1Config(seed=k, open_trials=n_open, clenched_trials=trials - n_open)
+        for w in workers:
+            ds = tmp / f"p1_seed{k}_w{w}.jsonl"
+            res = run_phase1_batch(cfg, ds, workers=w)
+            rates[w].append(res.executions_per_minute)
+            print(f"  Phase I run {k + 1}, {w} worker(s): {res.executed} executions in "
+                  f"{res.wall_time:.1f} s = {res.executions_per_minute:.0f}/min", flush=True)
+        datasets.append(ds)
+    return rates, datasets
+
+
+def find_grasp(primitives_file: str | None, datasets: list[Path], tmp: Path):
+    from affordance_ros.core.phase2 import select_primitive
+
+    if primitives_file:
+        return select_primitive(load_primitives(primitives_file), GRASP_SIGNATURE)
+    executions = [ex for ds in datasets for ex in load_phase1_dataset(ds).executions()]
+    try:
+        return select_primitive(discover_primitives(executions), GRASP_SIGNATURE)
+    except ValueError:
+        ds = tmp / "p1_discovery.jsonl"
+        run_phase1_batch(Phase1Config(seed=100, open_trials=40, clenched_trials=0), ds,
+                         workers=2)
+        executions += load_phase1_dataset(ds).executions()
+        return select_primitive(discover_primitives(executions), GRASP_SIGNATURE)
+
+
+def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path) -> dict:
+    from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch
+
+    rates = {w: [] for w in workers}
+    for k in range(runs):
+        cfg = Phase2Config(seed=k)
+        for w in workers:
+            res = run_phase2_batch(cfg, grasp, tmp / f"p2_seed{k}_w{w}.jsonl", workers=w,
+                                   limit=trials)
+            rates[w].append(res.trials_per_minute)
+            print(f"  Phase II run {k + 1}, {w} worker(s): {res.executed} trials "
+                  f"({res.planning_failures} unplannable) in {res.wall_time:.1f} s = "
+                  f"{res.trials_per_minute:.0f}/min", flush=True)
+    return rates
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--phase1-trials", type=int, default=20, help="per run (3/4 open hand)")
+    ap.add_argument("--phase2-trials", type=int, default=12, help="per run (0: skip Phase II)")
+    ap.add_argument("--primitives", help="primitives.json holding the grasp (default: "
+                                         "discovered from this benchmark's Phase I runs)")
+    ap.add_argument("--json", help="write the figures here (machine-readable)")
+    args = ap.parse_args()
+
+    figures: dict = {"phase1": {}, "phase2": {}}
+    with tempfile.TemporaryDirectory(prefix="bench-explore-") as tmp:
+        tmp = Path(tmp)
+        print(f"Phase I batch: {args.phase1_trials} swing-hand executions per run, "
+              f"{args.runs} run(s)")
+        p1, datasets = phase1_runs(args.phase1_trials, args.runs, args.workers, tmp)
+        for w, r in p1.items():
+            figures["phase1"][str(w)] = r
+            print(f"Phase I: {w} worker(s): median {statistics.median(r):.0f} executions/min")
+        if args.phase2_trials > 0:
+            try:
+                grasp = find_grasp(args.primitives, datasets, tmp)
+            except (ImportError, ValueError) as exc:
+                print(f"Phase II: not measured ({exc})")
+                figures["phase2"] = {"error": str(exc)}
+            else:
+                print(f"Phase II batch: {args.phase2_trials} grasp trials per run "
+                      f"(grasp {grasp.name}, V {grasp.parent_speed_median:.3f} m/s)")
+                p2 = phase2_runs(grasp, args.phase2_trials, args.runs, args.workers, tmp)
+                for w, r in p2.items():
+                    figures["phase2"][str(w)] = r
+                    print(f"Phase II: {w} worker(s): median {statistics.median(r):.0f} "
+                          f"trials/min")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
