@@ -171,7 +171,7 @@ def rebuild_phase1(messages: Iterable[tuple[str, int, object]], output_dir: str 
     counts = dict.fromkeys(feeders, 0)
     executions: list[ExecutionSeries] = []
     dropped: list[str] = []
-    period_ns = int(poll_period * 1e9)
+    period_ns = max(int(poll_period * 1e9), 1)  # <= 0: poll before every message
     next_poll = None
     writer = JsonlWriter(dataset, dataset_header(Phase1Config(), source),
                          match_keys=("format", "version"))
