@@ -3,7 +3,8 @@
 Publishes exactly what the hardware drivers publish (/joint_states, /tactile/contacts,
 /camera/depth/image + /camera/confidence + /camera/camera_info with one stamp, /camera/pose)
 plus /clock, and follows the same commands (/arm_controller/joint_trajectory,
-/hand_controller/commands). Sim-only services: ~/reset, ~/spawn_object, ~/object_ground_truth.
+/hand_controller/commands). Sim-only services: ~/reset, ~/pause, ~/spawn_object,
+~/object_ground_truth.
 
 Time runs in lock-step: the main thread steps the physics, publishes the streams that are due
 on the sim clock and paces itself to `real_time_factor` (1 = wall clock, 10 = ten times
@@ -28,7 +29,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from affordance_interfaces.msg import ObjectState, TactileContacts
@@ -84,6 +85,10 @@ class SimBridge(Node):
         self.create_subscription(Float64MultiArray, "/hand_controller/commands",
                                  self.on_hand_command, qos)
         self.create_service(Trigger, "~/reset", self.on_reset)
+        # Pause: no stepping, no streams (sim time stands still, so every use_sim_time node
+        # idles too) - e.g. while batch-mode workers need the CPU.
+        self.paused = False
+        self.create_service(SetBool, "~/pause", self.on_pause)
         self.create_service(SpawnObject, "~/spawn_object", self.on_spawn)
         self.create_service(GetObjectGroundTruth, "~/object_ground_truth", self.on_ground_truth)
 
@@ -105,6 +110,9 @@ class SimBridge(Node):
                    "tactile": self.publish_tactile, "camera": self.publish_camera}
         status_due = time.monotonic() + self.status_period
         while rclpy.ok(context=self.context):
+            if self.paused:
+                time.sleep(0.05)
+                continue
             with self.lock:
                 self.cell.step()
                 t = self.cell.time
@@ -207,6 +215,17 @@ class SimBridge(Node):
             self.pacer.restart(self.cell.time)
         response.success, response.message = True, "arm at rest, hand open, objects removed"
         self.get_logger().info("reset")
+        return response
+
+    def on_pause(self, request, response):
+        with self.lock:
+            self.paused = bool(request.data)
+            if not self.paused:
+                self.pacer.restart(self.cell.time)  # no catching up on the paused wall time
+        response.success = True
+        response.message = f"{'paused' if self.paused else 'running'} at sim time " \
+                           f"{self.cell.time:.3f} s"
+        self.get_logger().info(response.message)
         return response
 
     def on_spawn(self, request, response):

@@ -137,12 +137,16 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 f"(V {grasp.parent_speed_median:.3f} m/s)")
 
             with Stage("Phase II batch", timings):
+                # The idle graph streams at 240 Hz (~2 cores in Python callbacks): pause the
+                # simulation, hence every stream, while the batch workers run.
+                pause(domain, True)
                 res = run_phase2_batch(p2cfg, grasp, dirs["explorer"] / "relations.jsonl",
                                        workers=workers, limit=p["p2_batch"],
                                        progress=_progress)
                 timings["phase2_batch_trials_per_min"] = round(res.trials_per_minute, 1)
                 log(f"{res.executed} batch trials, {res.trials_per_minute:.0f} trials/min, "
                     f"{res.planning_failures} unplannable")
+                pause(domain, False)
 
             with Stage("Phase II through the graph + learning + live checks", timings):
                 explorer = launch("explorer", {
@@ -166,6 +170,20 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
         log("node shutdown problems:\n" + "\n".join(problems))
         return 1
     return 0
+
+
+def pause(domain: int, on: bool) -> None:
+    """sim_bridge ~/pause (std_srvs/SetBool), from a short-lived probe node."""
+    from std_srvs.srv import SetBool
+
+    from affordance_ros.tools.graph import GraphProbe
+
+    with GraphProbe(domain, name="pipeline") as probe:
+        client = probe.node.create_client(SetBool, "/sim_bridge/pause")
+        res = probe.call(client, SetBool.Request(data=on), timeout=20.0)
+        if not res.success:
+            raise RuntimeError(f"sim_bridge pause failed: {res.message}")
+        log(f"sim_bridge: {res.message}")
 
 
 def _progress(iterable, total):
