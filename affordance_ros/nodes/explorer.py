@@ -24,6 +24,7 @@ settings continues after the last finished trial.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -225,12 +226,23 @@ class Explorer(Node):
                 await self.run_phase2()
             if "check" in stages and self.check_count > 0:
                 await self.run_checks()
+            self.write_status(True, "")
         except ExplorerError as exc:
             self.get_logger().error(f"exploration stopped: {exc}")
+            self.write_status(False, str(exc))
         self.done = True
         if self.exit_when_done:
             self.get_logger().info("exploration finished; exiting")
             rclpy.try_shutdown()
+
+    def write_status(self, ok: bool, error: str) -> None:
+        """<output_dir>/explorer_status.json: how the last run ended (for scripts)."""
+        try:
+            self.output_dir.mkdir(parents=True, exist_ok=True)
+            (self.output_dir / "explorer_status.json").write_text(json.dumps(
+                {"ok": ok, "error": error, "run": self.run_mode}))
+        except OSError as exc:
+            self.get_logger().error(f"cannot write the explorer status: {exc}")
 
     async def place_object(self, spec, shape=None, dimensions=None, orientation=None,
                            mass=None):

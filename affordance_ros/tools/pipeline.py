@@ -34,7 +34,7 @@ from pathlib import Path
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
     # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
-    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="quick", p2_batch=90,
+    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="quick", p2_batch=200,
                   p2_graph=2, checks=2),
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=420,
                     p2_graph=10, checks=3),
@@ -129,6 +129,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     "phase1.open_trials": p["p1_graph"][0],
                     "phase1.clenched_trials": p["p1_graph"][1]})
                 explorer.wait(timeout=3600)
+                _explorer_ok(dirs["explorer"])
                 timings["phase1_graph_executions"] = sum(p["p1_graph"])
             # The graph's discovery is what motion_controller executes (/behaviors/primitives)
             primitives = load_primitives(dirs["phase1"] / "primitives.json")
@@ -154,6 +155,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     "trial_limit": n_p2, "phase2.preset": p["p2_preset"], "phase2.seed": seed,
                     "check.count": p["checks"]})
                 explorer.wait(timeout=7200)
+                _explorer_ok(dirs["explorer"])
         except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
             log(f"FAILED: {exc}")
             _stop(nodes)
@@ -191,6 +193,12 @@ def _progress(iterable, total):
 
     return tqdm(iterable, total=total, desc="Phase II batch trials", unit="trial",
                 mininterval=5.0, file=sys.stderr)
+
+
+def _explorer_ok(folder: Path) -> None:
+    status = json.loads((folder / "explorer_status.json").read_text())
+    if not status["ok"]:
+        raise RuntimeError(f"explorer ({status['run']}): {status['error']}")
 
 
 def _stop(nodes) -> list[str]:
