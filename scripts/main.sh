@@ -3,7 +3,7 @@
 # (affordance_ros/tools/pipeline.py): Phase I -> primitives -> Phase II -> effect categories ->
 # predictor -> live /predict_effect checks -> report, the session recorded to MCAP.
 #   scripts/main.sh            default preset, about 15 minutes, output/default/
-#   scripts/main.sh --quick    about 4 minutes, output/quick/
+#   scripts/main.sh --quick    about 6 minutes, output/quick/
 #   scripts/main.sh --paper    the paper's sizes (mostly batch mode), about an hour
 # Runs scripts/setup.sh first (quick when already done). Other arguments go to the pipeline.
 set -uo pipefail

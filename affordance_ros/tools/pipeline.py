@@ -17,7 +17,7 @@ recording the session to MCAP from start to end):
 4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
 
 Presets (graph trials take real time: ~9 Phase I executions/min, ~6 Phase II trials/min):
-quick (~3-4 min), default (~15 min), paper (the paper's sizes: Phase I 300+100 and Phase II
+quick (~6 min), default (~15 min), paper (the paper's sizes: Phase I 300+100 and Phase II
 2000/400/400 in batch mode, a few graph trials of each; about an hour).
 """
 
@@ -34,9 +34,10 @@ from pathlib import Path
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
     # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
-    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="quick", p2_batch=200,
+    # (quick: Algorithm 2 finds its first categories from ~300 trials on)
+    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=300,
                   p2_graph=2, checks=2),
-    "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=420,
+    "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
                     p2_graph=10, checks=3),
     "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2790,
                   p2_graph=10, checks=5),
