@@ -117,7 +117,8 @@ class Doc:
                 out.append("")
             elif kind == "img":
                 rel = b[1].relative_to(self.out_dir).as_posix()
-                out += [f"![{b[2]}]({rel})", ""]
+                alt = b[2].replace("[", "(").replace("]", ")")
+                out += [f"![{alt}]({rel})", ""]
                 if b[2]:
                     out += [f"*{b[2]}*", ""]
             elif kind == "row":

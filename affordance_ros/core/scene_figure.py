@@ -44,8 +44,7 @@ def render_range_figure(depth, confidence, intrinsics, path: str | Path, *, came
     overlay = debug_image(result)[..., ::-1]  # BGR -> RGB
 
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.3))
-    cmap = matplotlib.colormaps["viridis_r"].copy()
-    cmap.set_bad("black")
+    cmap = matplotlib.colormaps["viridis_r"].with_extremes(bad="black")
     finite = depth[np.isfinite(depth)]
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     im = axes[0].imshow(np.ma.masked_invalid(depth), cmap=cmap, vmin=lo, vmax=hi,

@@ -308,6 +308,7 @@ def main(argv=None) -> int:
     ap.add_argument("--timings", help="pipeline timings.json for the graph throughput "
                                       "(default: newest output/*/timings.json)")
     ap.add_argument("--timeout", type=float, default=600.0, help="[s] per benchmark")
+    ap.add_argument("--retries", type=int, default=1, help="reruns of a failed benchmark")
     ap.add_argument("--dry-run", action="store_true", help="list the benchmarks and commands")
     args = ap.parse_args(argv)
 
@@ -331,6 +332,13 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     for b in chosen:
         figures, info = _run_one(b, args.quick, out / "logs", args.timeout)
+        for _ in range(args.retries if "error" in info else 0):
+            # e.g. a node's shutdown race fails a run whose figures were fine: try again,
+            # but keep the failure on record
+            print(f"=== {b.name}: retrying once ({info['error']})", flush=True)
+            failed = info
+            figures, info = _run_one(b, args.quick, out / "logs", args.timeout)
+            info["retried_after"] = failed["error"]
         doc["results"].update(figures)
         doc["benchmarks"][b.name] = info
     graph = graph_throughput(Path(args.timings) if args.timings else newest_timings())

@@ -1,0 +1,148 @@
+"""The run report, built from small real outputs: a tiny Phase I batch (PyBullet), a small
+Phase II learning run on the toy world, a rendered range-image figure."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def outputs(tmp_path_factory):
+    from affordance_ros.core.affordance_learning import (
+        LearningConfig,
+        learn_affordances,
+        write_reports,
+    )
+    from affordance_ros.core.scene_figure import demo_scene_figure
+    from affordance_ros.core.synthetic_relations import generate_dataset
+    from affordance_ros.tools.phase1_batch import main as phase1_main
+
+    root = tmp_path_factory.mktemp("run")
+    p1 = root / "phase1"
+    assert phase1_main(["--output", str(p1), "--open-trials", "14", "--clenched-trials", "4",
+                        "--workers", "2", "--no-progress", "--seed", "0"]) == 0
+    p2 = root / "phase2"
+    learned = learn_affordances(generate_dataset(500, seed=3), LearningConfig(
+        n_train=300, n_test=90, n_opt=2, learning_curve=(60, 150, 300), n_jobs=1))
+    write_reports(learned, p2)
+    scene = root / "scene.png"
+    perceived = demo_scene_figure(scene)
+    return {"root": root, "phase1": p1, "phase2": p2, "scene": scene, "learned": learned,
+            "perceived": perceived}
+
+
+def _md_images(md: str) -> list[str]:
+    return re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+
+
+def test_full_report(outputs, tmp_path):
+    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.tools.benchmark import graph_throughput, result
+    from affordance_ros.tools.report import write_report
+
+    timings_file = tmp_path / "timings.json"
+    timings_file.write_text(json.dumps({"Phase I through the graph": 120.0,
+                                        "phase1_graph_executions": 30, "total": 300.0}))
+    bench = {"generated": "now", "quick": True, "wall_time_s": 12.0,
+             "machine": {"cpus": 2, "python": "3.11", "platform": "linux"},
+             "results": {"tactile_core": result("tactile core", 60000.0, "samples/s",
+                                                [59000.0, 60000.0, 61000.0]),
+                         **graph_throughput(timings_file)}}
+    checks = [{"object": "box 0.10x0.12x0.20 m", "predicted": "grasped", "outcome": "grasped",
+               "match": True, "p(predicted)": 0.91},
+              {"object": "sphere 0.30 m", "predicted": "pushed", "outcome": "disappeared",
+               "match": False}]
+    rep = write_report(tmp_path / "report", phase1_dir=outputs["phase1"],
+                       phase2_dir=outputs["phase2"], scene_png=outputs["scene"],
+                       config={"preset": "quick", "phase2": {"boxes": 10, "seed": 0}},
+                       timings={"Phase I": 12.3, "phase1_graph_executions": 30,
+                                "total": 40.0},
+                       benchmarks=bench, predict_checks=checks)
+    md, html = rep.markdown.read_text(), rep.html.read_text()
+    assert rep.not_run == []
+    assert "not run" not in md.lower()
+
+    # every figure the Markdown shows exists; the HTML embeds the same ones
+    images = _md_images(md)
+    assert len(images) == 5  # Figure 5 x2, Figure 6, confusion matrix, range image
+    for rel in images:
+        assert (rep.out_dir / rel).is_file()
+    assert html.count("<img src=\"data:image/png;base64,") == len(images)
+
+    # headline figures come from the inputs
+    primitives = load_primitives(outputs["phase1"] / "primitives.json")
+    assert rep.headline["primitives"] == len(primitives)
+    assert rep.headline["accuracy"] == pytest.approx(
+        outputs["learned"].computed.test_balanced_accuracy, abs=5e-4)
+    assert rep.headline["categories"] == len(outputs["learned"].clustering.categories_)
+    assert rep.headline["predict_checks"] == "1/2"
+    assert "**1 of 2** predictions" in md
+    grasp = [p for p in primitives if p.label == "grasp"]
+    assert ("| grasp | open | off->on |" in md) and (
+        ("found" if grasp else "**missing**") in md.split("| grasp | open | off->on |")[1]
+        .split("\n")[0])
+
+    # the paper's values stand beside ours
+    assert "0.22 m/s" in md and "2200 / 600" in md and "~5 %" in md
+    for cat in ("disappeared", "grasped and disappeared", "grasped", "pushed"):
+        assert f"| {cat} |" in md
+    assert "| shape | none accepted |" in md
+
+    # configuration flattened, counts kept apart from stage times, benchmarks incl. graph rate
+    assert "| phase2.boxes | 10 |" in md
+    assert "| Phase I | 12.3 |" in md and "| phase1_graph_executions | 30 |" in md
+    assert "| tactile core | 60000 | samples/s |" in md
+    assert "| Phase I exploration through the graph | 15 | executions/min |" in md
+    assert "Phase II exploration through the graph | not measured" in md
+
+
+def test_missing_inputs_say_not_run(tmp_path):
+    from affordance_ros.tools.report import write_report
+
+    rep = write_report(tmp_path / "r", phase1_dir=tmp_path / "nope", phase2_dir=tmp_path,
+                       benchmarks=tmp_path / "absent.json")
+    md = rep.markdown.read_text()
+    assert rep.html.is_file() and rep.figures == [] and rep.headline == {}
+    assert rep.not_run == ["configuration", "timings", "phase1", "phase2", "scene",
+                           "predict_checks", "benchmarks"]
+    assert md.count(": not run.") == 7
+    assert "<img" not in rep.html.read_text()
+
+
+def test_scene_figure_and_threshold(outputs):
+    from affordance_ros.tools.report import grasp_threshold
+
+    # the demo scene's four objects are all seen, each with its visible faces
+    objs = outputs["perceived"].objects
+    assert len(objs) == 4 and all(len(o.surfaces) >= 1 for o in objs)
+    assert outputs["scene"].stat().st_size > 10_000
+
+    thr = grasp_threshold(outputs["phase1"] / "executions.jsonl")
+    assert thr is not None
+    lo, hi = thr["bracket"]
+    assert lo < thr["threshold"] < hi and 0 < thr["grasped"] < thr["trials"]
+    assert 0.05 < thr["threshold"] < 0.45  # slow swings grasp, fast ones do not
+
+
+def test_cli(outputs, tmp_path):
+    from affordance_ros.tools.report import main
+
+    timings = tmp_path / "t.json"
+    timings.write_text(json.dumps({"Phase I": 3.0}))
+    out = tmp_path / "cli"
+    assert main(["--phase1", str(outputs["phase1"]), "--phase2", str(outputs["phase2"]),
+                 "--out", str(out), "--timings", str(timings), "--no-embed"]) == 0
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    for rel in _md_images(md):
+        assert (out / rel).is_file()
+        assert f'src="{rel}"' in html  # --no-embed: relative references
+    assert "Range-image figure: not run." in md
+    assert "| Phase I | 3.0 |" in md
+    assert Path(out / "figures" / "phase2_confusion_matrix.png").is_file()
