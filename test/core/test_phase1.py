@@ -186,9 +186,8 @@ def test_batch_resume_and_worker_count_do_not_change_the_records(tmp_path):
     run_phase1_batch(cfg, two, workers=2)
 
     def records(path):
-        return sorted((json.dumps(r, sort_keys=True) for r in read_jsonl(path, "affordance_ros/"
-                                                                       "phase1_executions")
-                       .records))
+        rows = read_jsonl(path, "affordance_ros/phase1_executions").records
+        return sorted(json.dumps(r, sort_keys=True) for r in rows)
 
     assert records(one) == records(two)
     ds = load_phase1_dataset(one)
