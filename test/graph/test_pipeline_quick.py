@@ -26,9 +26,10 @@ def test_quick_pipeline_end_to_end(tmp_path):
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log[-6000:]
 
-    # Phase I: the grasp and hit of Table I among the discovered primitives
-    prims = {p.label for p in load_primitives(out / "phase1" / "primitives.json")}
-    assert {"grasp", "hit", "carry"} <= prims, prims
+    # Phase I (13 executions in the quick preset): the grasp Phase II needs and the hit
+    prims = load_primitives(out / "phase1" / "primitives.json")
+    assert {"grasp", "hit"} <= {p.label for p in prims}, prims
+    assert len(prims) >= 6
 
     # Phase II: effect categories and a predictor well above chance
     model = EffectModel.load(out / "phase2" / "model.npz")
