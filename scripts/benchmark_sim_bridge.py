@@ -28,7 +28,7 @@ def one_run(camera_rate: float, seconds: float, all_streams: bool) -> tuple[floa
 
     with isolated_domain() as domain, GraphProbe(domain, "bridge_benchmark") as probe:
         params = {"real_time_factor": 0.0, "camera_rate": camera_rate, "status_period": 0.0}
-        with NodeProcess("sim_bridge", domain_id=domain, parameters=params):
+        with NodeProcess("sim_bridge", domain_id=domain, parameters=params) as bridge:
             qos = stream_qos(100)
             clock = probe.collect(Clock, "/clock", 10)
             joints, tactile = [], []
@@ -47,6 +47,12 @@ def one_run(camera_rate: float, seconds: float, all_streams: bool) -> tuple[floa
             c1, w1 = stamp_to_sec(clock[-1].clock), time.monotonic()
             n1 = len(joints) + len(tactile)
             frames = len(depth)
+            bridge.assert_alive()
+            # The figures are in: a publish racing SIGINT's context shutdown at exit (seen at
+            # real_time_factor 0) is reported, not fatal.
+            if bridge.stop(check=False) != 0:
+                print("   (warning: sim_bridge exited with code "
+                      f"{bridge.returncode}: {bridge.output().strip().splitlines()[-1]})")
     rtf = (c1 - c0) / (w1 - w0)
     expected = 2 * 240.0 * (c1 - c0)
     return rtf, (min(1.0, (n1 - n0) / expected) if all_streams else float("nan")), frames
