@@ -61,9 +61,18 @@ def test_one_benchmark_end_to_end(tmp_path):
     from affordance_ros.tools.benchmark import main
 
     out = tmp_path / "bench"
-    assert main(["--quick", "--only", "perception", "--out", str(out),
+    out.mkdir()
+    old = {"generated": "earlier", "results": {
+        "recorder_throughput": {"label": "rec", "value": 1.0, "benchmark": "recorder"},
+        "perception_latency_1obj": {"label": "stale", "value": -1.0, "benchmark": "perception"}},
+        "benchmarks": {"recorder": {"seconds": 1.0}}}
+    (out / "benchmarks.json").write_text(json.dumps(old))
+    assert main(["--quick", "--only", "perception", "--out", str(out), "--merge",
                  "--timings", str(tmp_path / "none.json")]) == 0
     doc = json.loads((out / "benchmarks.json").read_text())
+    # --merge keeps the benchmarks not rerun and replaces the rerun one's figures
+    assert doc["results"]["recorder_throughput"]["value"] == 1.0
+    assert "recorder" in doc["benchmarks"] and doc["merged_from"] == "earlier"
     assert doc["quick"] is True and doc["benchmarks"]["perception"]["returncode"] == 0
     r1 = doc["results"]["perception_latency_1obj"]
     r5 = doc["results"]["perception_latency_5obj"]

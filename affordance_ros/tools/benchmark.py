@@ -278,16 +278,17 @@ def _fmt(v) -> str:
 
 def write_markdown(doc: dict, path: Path) -> None:
     m = doc["machine"]
+    merged = f" (merged into the run of {doc['merged_from']})" if doc.get("merged_from") else ""
     lines = ["# Benchmarks", "",
              f"`scripts/benchmark{' --quick' if doc['quick'] else ''}` on {doc['generated']}: "
              f"{m['cpus']} CPUs, load average {m['loadavg']} at start, {m['python']}, "
-             f"{m['platform']}; {doc['wall_time_s']:.0f} s in all. Value = median over the "
-             "runs listed.", "",
+             f"{m['platform']}; {doc['wall_time_s']:.0f} s in all"
+             f"{merged}. Value = median over the runs listed.", "",
              "| figure | median | unit | runs | notes |", "|---|---|---|---|---|"]
     for r in doc["results"].values():
-        runs = ", ".join(_fmt(x) for x in r["runs"])
-        lines.append(f"| {r['label']} | {_fmt(r['value'])} | {r['unit']} | {runs} | "
-                     f"{r['note'].replace('|', '/')} |")
+        runs = ", ".join(_fmt(x) for x in r.get("runs") or [])
+        lines.append(f"| {r.get('label', '?')} | {_fmt(r.get('value'))} | {r.get('unit', '')} "
+                     f"| {runs} | {r.get('note', '').replace('|', '/')} |")
     failed = {k: v for k, v in doc["benchmarks"].items() if "error" in v}
     if failed:
         lines += ["", "Failed: " + ", ".join(f"{k} ({v['error']}, log {v['log']})"
@@ -308,6 +309,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timings", help="pipeline timings.json for the graph throughput "
                                       "(default: newest output/*/timings.json)")
     ap.add_argument("--timeout", type=float, default=600.0, help="[s] per benchmark")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other benchmarks' figures already in <out>/benchmarks.json")
     ap.add_argument("--retries", type=int, default=1, help="reruns of a failed benchmark")
     ap.add_argument("--dry-run", action="store_true", help="list the benchmarks and commands")
     args = ap.parse_args(argv)
@@ -329,6 +332,15 @@ def main(argv=None) -> int:
                        "python": platform.python_version(), "node": platform.node(),
                        "loadavg": " ".join(f"{x:.2f}" for x in os.getloadavg())},
            "results": {}, "benchmarks": {}}
+    prev = out / "benchmarks.json"
+    if args.merge and prev.is_file():  # keep the figures of the benchmarks not rerun now
+        old = json.loads(prev.read_text())
+        rerun = {b.name for b in chosen} | {"pipeline"}
+        doc["results"] = {k: v for k, v in old.get("results", {}).items()
+                          if v.get("benchmark") not in rerun}
+        doc["benchmarks"] = {k: v for k, v in old.get("benchmarks", {}).items()
+                             if k not in rerun}
+        doc["merged_from"] = old.get("generated")
     t0 = time.monotonic()
     for b in chosen:
         figures, info = _run_one(b, args.quick, out / "logs", args.timeout)
