@@ -462,7 +462,9 @@ def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
     doc.para(f"`scripts/benchmark`{' --quick' if bench.get('quick') else ''}, "
              f"{bench.get('generated', '?')}, {m.get('cpus', '?')} CPU(s), "
              f"{m.get('python', '')} on {m.get('platform', '')}; total "
-             f"{_fmt(bench.get('wall_time_s', '?'))} s. Value = median over the runs listed.")
+             f"{_fmt(bench.get('wall_time_s', '?'))} s"
+             + (f" (rerun part, merged into the run of {bench['merged_from']})"
+                if bench.get("merged_from") else "") + ". Value = median over the runs listed.")
     doc.table(["figure", "median", "unit", "runs", "notes"], benchmark_rows(bench))
 
 
