@@ -72,7 +72,8 @@ def plot_speed_distributions(primitives: list[Primitive], segments: dict[str, li
     for ax, which, name in ((axes[0], "initial_speed", "initial"),
                             (axes[1], "final_speed", "final")):
         data = [np.array([getattr(s, which) for s in segments[p.name]]) for p in prims]
-        ax.boxplot(data, vert=False, widths=0.6, showfliers=True, flierprops={"markersize": 2})
+        ax.boxplot(data, orientation="horizontal", widths=0.6, showfliers=True,
+                   flierprops={"markersize": 2})
         for k, (p, d) in enumerate(zip(prims, data), start=1):
             q = p.initial_velocity if name == "initial" else p.final_velocity
             ax.fill_betweenx([k - 0.35, k + 0.35], q[0], q[1], color="tab:orange", alpha=0.25)

@@ -116,8 +116,13 @@ class SimBridge(Node):
             with self.lock:
                 self.cell.step()
                 t = self.cell.time
-                for stream in self.schedule.due(t):
-                    publish[stream](t)
+                try:
+                    for stream in self.schedule.due(t):
+                        publish[stream](t)
+                except Exception:  # a publish racing SIGINT's context shutdown: just stop
+                    if rclpy.ok(context=self.context):
+                        raise
+                    break
             wait = self.pacer.wait_time(t)
             if wait > 0:
                 time.sleep(wait)

@@ -150,12 +150,17 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     f"{res.planning_failures} unplannable")
                 pause(domain, False)
 
-            with Stage("Phase II through the graph + learning + live checks", timings):
-                explorer = launch("explorer", {
-                    "run": "phase2,check", "output_dir": str(dirs["explorer"]),
-                    "trial_limit": n_p2, "phase2.preset": p["p2_preset"], "phase2.seed": seed,
-                    "check.count": p["checks"]})
+            explorer_p2 = {"output_dir": str(dirs["explorer"]), "trial_limit": n_p2,
+                           "phase2.preset": p["p2_preset"], "phase2.seed": seed,
+                           "check.count": p["checks"]}
+            with Stage("Phase II through the graph", timings):  # + the learner's ~/train
+                explorer = launch("explorer", {"run": "phase2", **explorer_p2})
                 explorer.wait(timeout=7200)
+                _explorer_ok(dirs["explorer"])
+                timings["phase2_graph_trials"] = p["p2_graph"]
+            with Stage("live predict_effect checks", timings):
+                explorer = launch("explorer", {"run": "check", **explorer_p2})
+                explorer.wait(timeout=3600)
                 _explorer_ok(dirs["explorer"])
         except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
             log(f"FAILED: {exc}")
