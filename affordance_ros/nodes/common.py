@@ -34,6 +34,22 @@ def sec_to_stamp(seconds: float) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+async def sleep_wall(node, seconds: float, clock) -> None:
+    """Await `seconds` on `clock` (a STEADY_TIME rclpy Clock: works without /clock) inside a
+    coroutine run as an executor task, without blocking the executor."""
+    from rclpy.task import Future
+
+    future = Future()
+
+    def wake():
+        timer.cancel()
+        node.destroy_timer(timer)
+        future.set_result(None)
+
+    timer = node.create_timer(seconds, wake, clock=clock)
+    await future
+
+
 def declare_config(node, config_cls, prefix: str = ""):
     """Declare one ROS parameter per dataclass field (defaults from the dataclass) and return
     the config built from the parameter values, so YAML files and core defaults share names."""

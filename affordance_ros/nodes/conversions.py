@@ -117,6 +117,17 @@ def primitive_to_msg(p):
         segment_count=int(p.segment_count), execution_count=int(p.execution_count))
 
 
+def primitives_from_array(msg, on_error) -> list:
+    """core Primitives of a BehaviorPrimitiveArray; malformed entries go to on_error(str)."""
+    out = []
+    for m in msg.primitives:
+        try:
+            out.append(primitive_from_msg(m))
+        except ValueError as exc:
+            on_error(f"/behaviors/primitives: {exc}")
+    return out
+
+
 def primitive_from_msg(m):
     """A core Primitive from a BehaviorPrimitive; ValueError on unknown codes."""
     from affordance_ros.core.discovery import Primitive

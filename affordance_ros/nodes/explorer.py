@@ -68,8 +68,14 @@ from affordance_ros.core.phase2 import (
     select_primitive,
 )
 from affordance_ros.core.relation_dataset import RelationRecord, RelationWriter
-from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
-from affordance_ros.nodes.conversions import primitive_from_msg
+from affordance_ros.nodes.common import (
+    declare_config,
+    latched_qos,
+    run_node,
+    sleep_wall,
+    stream_qos,
+)
+from affordance_ros.nodes.conversions import primitive_from_msg, primitives_from_array
 
 TRIALS_FORMAT = "affordance_ros/explorer_phase1_trials"
 
@@ -152,15 +158,7 @@ class Explorer(Node):
 
     # ------------------------------------------------------------------ helpers
     async def sleep(self, seconds: float) -> None:
-        future = Future()
-
-        def wake():
-            timer.cancel()
-            self.destroy_timer(timer)
-            future.set_result(None)
-
-        timer = self.create_timer(seconds, wake, clock=self._steady)
-        await future
+        await sleep_wall(self, seconds, self._steady)
 
     async def wait_future(self, future: Future, timeout: float, what: str):
         deadline = time.monotonic() + timeout
@@ -191,13 +189,7 @@ class Explorer(Node):
         self.convolved_touch = float(msg.convolved)
 
     def on_primitives(self, msg: BehaviorPrimitiveArray) -> None:
-        prims = []
-        for m in msg.primitives:
-            try:
-                prims.append(primitive_from_msg(m))
-            except ValueError as exc:
-                self.get_logger().error(f"/behaviors/primitives: {exc}")
-        self.primitives = prims
+        self.primitives = primitives_from_array(msg, self.get_logger().error)
 
     def on_object_placed(self, request, response):
         self._placed = True

@@ -54,10 +54,11 @@ from affordance_ros.nodes.common import (
     latched_qos,
     run_node,
     sec_to_stamp,
+    sleep_wall,
     stamp_to_sec,
     stream_qos,
 )
-from affordance_ros.nodes.conversions import primitive_from_msg
+from affordance_ros.nodes.conversions import primitives_from_array
 
 SWING_HAND = "swing_hand"
 
@@ -136,13 +137,8 @@ class MotionController(Node):
 
     # ------------------------------------------------------------------ primitives
     def on_primitives(self, msg: BehaviorPrimitiveArray) -> None:
-        prims = []
-        for m in msg.primitives:
-            try:
-                prims.append(primitive_from_msg(m))
-            except ValueError as exc:
-                self.get_logger().error(f"/behaviors/primitives: {exc}")
-        self.set_primitives(prims, "/behaviors/primitives")
+        self.set_primitives(primitives_from_array(msg, self.get_logger().error),
+                            "/behaviors/primitives")
 
     def set_primitives(self, prims, source: str) -> None:
         self.primitives = {p.name: p for p in prims}
@@ -364,15 +360,7 @@ class MotionController(Node):
 
     async def sleep_wall(self, seconds: float) -> None:
         """Await `seconds` of wall time without blocking the executor (works without /clock)."""
-        future = Future()
-
-        def wake():
-            timer.cancel()
-            self.destroy_timer(timer)
-            future.set_result(None)
-
-        timer = self.create_timer(seconds, wake, clock=self._steady_clock)
-        await future
+        await sleep_wall(self, seconds, self._steady_clock)
 
     # ------------------------------------------------------------------ commands
     def trajectory_msg(self, plan, start: float) -> JointTrajectory:
