@@ -264,9 +264,9 @@ def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int 
             for rec in (progress(results, len(todo)) if progress else results):
                 writer.append(rec)
         else:
-            # fork, not spawn: the ROS wheels' .pth bootstrapper re-executes a spawned
-            # interpreter, which loses the pool's pipe. The parent holds no PyBullet client.
-            ctx = mp.get_context("fork")
+            # spawn, not fork: the caller may hold rclpy/DDS threads (a graph test, the
+            # pipeline), and a forked child of a threaded parent can crash in them.
+            ctx = mp.get_context("spawn")
             with ctx.Pool(workers, initializer=_worker_init,
                           initargs=(sim_config, motion_config)) as pool:
                 results = pool.imap(_worker_run, [(s, config) for s in todo], chunksize=1)

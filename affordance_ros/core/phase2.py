@@ -296,7 +296,7 @@ def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, worker
                        for t in todo)
             pool = None
         else:
-            pool = mp.get_context("fork").Pool(
+            pool = mp.get_context("spawn").Pool(  # see core.phase1: no fork under rclpy
                 workers, initializer=_init, initargs=((grasp, config, sim_config,
                                                        motion_config),))
             results = pool.imap(_run, todo, chunksize=1)
