@@ -9,6 +9,7 @@ motion_controller:
     trajectory_point_rate: 60.0    # Hz JointTrajectory point spacing
     prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
     hold_duration: 0.5             # s still after the withdraw (outcome settles)
+    touch_stop_hold: 1.0           # s still after a primitive stopped on touch (grasp closes)
     min_swing_duration: 0.4        # s reach / withdraw duration bounds; V -> 0 gives the max
     max_swing_duration: 4.0
     max_speed: 0.7                 # m/s largest accepted V
@@ -25,6 +26,10 @@ motion_controller:
     withdraw_distance: 0.15        # m carry point: back from the object centre...
     withdraw_lift: 0.2             # m ...and up
     withdraw_speed_ratio: 1.0      # withdraw palm peak speed = ratio x V
+    # built-in home: back off the object, then a joint move to rest_pose
+    home_retreat_distance: 0.1     # m palm back along its approach direction...
+    home_retreat_lift: 0.1         # m ...and up
+    home_retreat_speed: 0.3        # m/s palm peak speed of the retreat
     ik_position_tolerance: 0.005   # m plan fails beyond this
     ik_orientation_tolerance: 0.05 # rad
     # palmar grasp reflex

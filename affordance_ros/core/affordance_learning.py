@@ -58,7 +58,7 @@ class LearningConfig:
     search_folds: int = 5
     n_jobs: int = 2
     calibrate: bool = True
-    perfect_baseline: bool = True  # also train on ground-truth shape + dimensions
+    perfect_baseline: bool = True  # also train on ground-truth shape, dimensions and pose
     learning_curve: tuple[int, ...] = (100, 200, 400, 800, 1200, 1600, 2200)
     # suggested names (LabelRules)
     visibility_drop: float = -0.5
@@ -208,7 +208,8 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
     perfect = None
     xp = None
     if cfg.perfect_baseline and all(s in SHAPES for s in dataset.shape):
-        xp = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha)
+        poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
+        xp = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha, poses)
         t0 = time.perf_counter()
         pp = make(calibrate=False).fit(xp[train], y[train])
         perfect = _evaluate("perfect", pp, xp, y, train, test, m, t0)

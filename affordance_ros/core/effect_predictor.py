@@ -24,12 +24,14 @@
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
+from scipy.spatial.transform import Rotation
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.experimental import enable_halving_search_cv  # noqa: F401  (registers the class)
 from sklearn.model_selection import (
@@ -48,12 +50,15 @@ from affordance_ros.core.relation_dataset import SHAPES
 SEARCH_METHODS = ("coarse_to_fine", "grid", "halving")
 
 
-def perfect_features(shapes, dimensions, alpha) -> np.ndarray:
+def perfect_features(shapes, dimensions, alpha, poses=None) -> np.ndarray:
     """"Perfect object information" inputs: shape one-hot (box, cylinder, sphere), canonical
-    dimensions [m] (box x, y, z; cylinder d, d, h; sphere d, d, d), then alpha."""
+    dimensions [m] (box x, y, z; cylinder d, d, h; sphere d, d, d), then, given the
+    ground-truth `poses` ([x, y, z, qx, qy, qz, qw] per object), the object's half extents
+    [m] along the approach direction d(alpha), across it and vertically (what the hand meets:
+    a box turned 45 degrees is deeper than its sides), then alpha."""
     rows = []
     alpha = np.asarray(alpha, float).reshape(len(shapes), -1)
-    for shape, dims, a in zip(shapes, dimensions, alpha):
+    for i, (shape, dims, a) in enumerate(zip(shapes, dimensions, alpha)):
         if shape not in SHAPES:
             raise ValueError(f"unknown shape {shape!r} (perfect features need ground truth)")
         onehot = [float(shape == s) for s in SHAPES]
@@ -62,8 +67,33 @@ def perfect_features(shapes, dimensions, alpha) -> np.ndarray:
         if len(d) != want:
             raise ValueError(f"{shape} needs {want} dimensions, got {len(d)}")
         canon = d if shape == "box" else [d[0], d[0], d[1]] if shape == "cylinder" else d * 3
-        rows.append(onehot + canon + list(a))
+        extents = []
+        if poses is not None:
+            pose = np.asarray(poses[i], float)
+            if pose.shape != (7,) or not np.all(np.isfinite(pose)):
+                raise ValueError(f"object {i}: pose must be 7 finite numbers, got {poses[i]}")
+            extents = approach_extents(shape, d, pose[3:], float(a[0]))
+        rows.append(onehot + canon + list(extents) + list(a))
     return np.asarray(rows, float)
+
+
+def approach_extents(shape: str, dims, quaternion, alpha: float) -> list[float]:
+    """Half extents [m] of the object along d(alpha) = (cos, sin, 0), across it (z x d) and
+    along world z, from its dimensions and orientation (xyzw)."""
+    r = Rotation.from_quat(np.asarray(quaternion, float)).as_matrix()  # scalar-last xyzw
+    axes = np.array([[math.cos(alpha), math.sin(alpha), 0.0],
+                     [-math.sin(alpha), math.cos(alpha), 0.0], [0.0, 0.0, 1.0]])
+    out = []
+    for u in axes:
+        local = r.T @ u  # u in the object's frame
+        if shape == "box":
+            out.append(float(np.abs(local) @ (np.asarray(dims) / 2)))
+        elif shape == "cylinder":  # axis = body z
+            c = min(abs(local[2]), 1.0)
+            out.append(dims[0] / 2 * math.sqrt(1 - c * c) + dims[1] / 2 * c)
+        else:
+            out.append(dims[0] / 2)
+    return out
 
 
 # -- the RBF decision function from arrays --------------------------------------------------

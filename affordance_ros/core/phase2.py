@@ -13,6 +13,7 @@ PyBullet world, so the dataset does not depend on the worker count or the order 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing as mp
 import time
@@ -45,19 +46,27 @@ class Phase2Config:
     size_min: float = 0.08  # [m] every dimension uniform in [size_min, size_max]
     size_max: float = 0.40
     alpha_max: float = 0.5  # [rad] approach direction alpha ~ U[-alpha_max, alpha_max]
-    settle_time: float = 0.5  # [s sim] after placing, before perceiving f0
-    home_duration: float = 1.5  # [s] back to the rest pose after the grasp
+    settle_time: float = 0.3  # [s sim] after placing, before perceiving f0
+    home_duration: float = 1.0  # [s] joint move to the rest pose after the grasp's retreat
     observe_hold: float = 0.3  # [s] still before the first f_after frame
     stable_tolerance: float = 0.01  # f_after = first frame whose features moved less
     stable_interval: float = 0.2  # [s] between the frames compared
     max_observe_time: float = 2.0  # [s] give up waiting for the scene to settle
     camera_noise: bool = True
+    # Batch mode: put the arm at the swing's start pose rather than simulating the free-space
+    # prepare move to it (2 s of the ~6 s trial; the graph mode moves the arm there).
+    teleport_prepare: bool = True
+    # Batch mode: plan the grasp's palm line with IK at this point rate [Hz] (the follower
+    # interpolates cubically; 20 Hz is within 0.1 mm of the node's 60 Hz and 3x cheaper).
+    trajectory_point_rate: float = 20.0
 
     def __post_init__(self):
         if min(self.boxes, self.cylinders, self.spheres) < 0:
             raise ValueError("object counts must be >= 0")
         if not 0 < self.size_min <= self.size_max:
             raise ValueError("need 0 < size_min <= size_max")
+        if not self.trajectory_point_rate > 0:
+            raise ValueError("trajectory_point_rate must be > 0")
         if not 0 <= self.alpha_max < math.pi / 2:
             raise ValueError("alpha_max must be in [0, pi/2)")
 
@@ -201,8 +210,11 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
         extra = {"status_before": truth0.status}
         target = (np.array([spot[0], spot[1], mcfg.default_object_position[2]])
                   if o0 is None else np.asarray(o0.position_world, float))
+        plan_cfg = dataclasses.replace(
+            mcfg, trajectory_point_rate=cfg.trajectory_point_rate,
+            prepare_duration=0.0 if cfg.teleport_prepare else mcfg.prepare_duration)
         try:
-            plan = plan_primitive(cell.kinematics, grasp, trial.alpha, None, mcfg,
+            plan = plan_primitive(cell.kinematics, grasp, trial.alpha, None, plan_cfg,
                                   start_configuration=cell.joint_state().positions[:7],
                                   object_position=[target[0], target[1],
                                                    mcfg.default_object_position[2]],
@@ -210,6 +222,10 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
         except PlanningError as exc:
             return {"trial": trial.index, "planning_error": str(exc)}
         touch = TouchPerception()
+        if cfg.teleport_prepare:
+            cell.set_arm_configuration(plan.start_configuration)
+            cell.step()
+            extra["start_pose_touch"] = bool(np.any(cell.tactile().contact))
         rec = execute_swing_hand(cell, plan, GraspReflex(mcfg), touch)
         q = cell.joint_state().positions
         holding = hand_closure(q[7:]) > 0.2
@@ -235,6 +251,7 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
         truth = cell.object_ground_truth()[0]
         extra.update({
             "status_after": truth.status, "reflex_triggered": rec.trigger_time is not None,
+            "stopped_on_touch": rec.plan is not plan,  # the reach ended on touch ON
             "touch_segments": [s.state.name for s in rec.touch_segments()],
             "observe_wait": round(waited, 3), "settled": waited < cfg.max_observe_time,
             "object_displacement": [round(float(v), 4) for v in

@@ -46,6 +46,7 @@ from affordance_ros.core.motion import (
     plan_swing_hand,
 )
 from affordance_ros.core.motion.primitives import HOME_BEHAVIOR, plan_home, plan_primitive
+from affordance_ros.core.motion.swing_hand import Direction
 from affordance_ros.core.phase1 import swing_disable_time
 from affordance_ros.core.sim.config import SimCellConfig
 from affordance_ros.core.tactile import TouchSample, TouchState
@@ -181,7 +182,16 @@ class MotionController(Node):
             was_enabled = ex.reflex.enabled
             targets = ex.reflex.update(t, sample, self.q_hand)
             ex.last_touch = TouchState(msg.touch_state)
+            # A primitive whose movement ends on touch (grasp): stop the arm where it is.
+            stop = (ex.plan.stop_touch_state >= 0 and msg.touch_state == ex.plan.stop_touch_state
+                    and ex.plan.direction_at(ex.rel(t)) == Direction.TOWARDS_OBJECT)
+            if stop:
+                ex.plan = ex.plan.stopped_at(ex.rel(t), self.config.touch_stop_hold)
         self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
+        if stop:
+            self.hold_arm()
+            self.get_logger().info(f"execution {ex.id}: touch {TouchState(msg.touch_state).name}"
+                                   f" at {ex.rel(t):.2f} s ends the movement; holding")
         if was_enabled and not ex.reflex.enabled:
             self.publish_event(ex, BehaviorEvent.REFLEX_DISABLED, "reflex disabled")
 
@@ -378,7 +388,8 @@ class MotionController(Node):
         if self.q_arm is None:
             return
         msg = JointTrajectory(joint_names=list(ARM_JOINT_NAMES))
-        point = JointTrajectoryPoint(positions=[float(v) for v in self.q_arm])
+        q = self.kinematics.clip(self.q_arm)  # pressing on something can push past a limit
+        point = JointTrajectoryPoint(positions=[float(v) for v in q])
         point.time_from_start = _duration(0.05)
         msg.points = [point]
         self.traj_pub.publish(msg)

@@ -81,3 +81,21 @@ def test_perfect_features_layout():
                                    [0, 0, 1, 0.2, 0.2, 0.2, -0.5]])
     with pytest.raises(ValueError, match="unknown shape"):
         perfect_features([""], [[]], [[0.0]])
+
+
+def test_perfect_features_with_poses_give_the_extents_the_hand_meets():
+    s = np.sqrt(0.5)
+    poses = [[0.65, 0, 0.9, 0, 0, 0, 1],  # box upright, axis-aligned
+             [0.65, 0, 0.9, 0, 0, np.sin(np.pi / 8), np.cos(np.pi / 8)],  # box turned 45 deg
+             [0.65, 0, 0.8, s, 0, 0, s],  # cylinder lying, axis along world y
+             [0.65, 0, 0.8, 0, 0, 0, 1]]  # sphere
+    f = perfect_features(["box", "box", "cylinder", "sphere"],
+                         [[0.1, 0.2, 0.3], [0.1, 0.1, 0.3], [0.1, 0.4], [0.2]],
+                         [[0.0], [0.0], [0.0], [0.3]], poses)
+    assert f.shape == (4, 10)
+    np.testing.assert_allclose(f[0, 6:9], [0.05, 0.1, 0.15])
+    np.testing.assert_allclose(f[1, 6:9], [0.1 * s, 0.1 * s, 0.15])  # the diagonal faces d
+    np.testing.assert_allclose(f[2, 6:9], [0.05, 0.2, 0.05], atol=1e-12)
+    np.testing.assert_allclose(f[3, 6:10], [0.1, 0.1, 0.1, 0.3])
+    with pytest.raises(ValueError, match="pose must be 7 finite numbers"):
+        perfect_features(["sphere"], [[0.2]], [[0.0]], [[0, 0, 0]])

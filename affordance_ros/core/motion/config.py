@@ -24,6 +24,8 @@ class MotionConfig:
     trajectory_point_rate: float = 60.0  # [Hz] JointTrajectory point spacing of a plan
     prepare_duration: float = 2.0  # [s] current pose -> swing start pose (0: start there)
     hold_duration: float = 0.5  # [s] still at the end of the withdraw (outcome settles)
+    touch_stop_hold: float = 1.0  # [s] still after a movement that ended on touch (grasp):
+    #                               the reflex closes the hand meanwhile
     min_swing_duration: float = 0.4  # [s] lower bound of the reach / withdraw durations
     max_swing_duration: float = 4.0  # [s] upper bound (reached as V -> 0)
     max_speed: float = 0.7  # [m/s] largest accepted swing speed V
@@ -41,6 +43,10 @@ class MotionConfig:
     withdraw_distance: float = 0.15  # [m] carry point: this far back from the object centre...
     withdraw_lift: float = 0.20  # [m] ...and this high above the reach height
     withdraw_speed_ratio: float = 1.0  # withdraw peak palm speed = ratio x V
+    # --- built-in home: first back off the object, then a joint move to the rest pose -----
+    home_retreat_distance: float = 0.10  # [m] palm back along its approach direction...
+    home_retreat_lift: float = 0.10  # [m] ...and up (a joint move alone can sweep the object)
+    home_retreat_speed: float = 0.3  # [m/s] palm peak speed of that retreat
     ik_position_tolerance: float = 0.005  # [m] plan fails if a waypoint is missed by more
     ik_orientation_tolerance: float = 0.05  # [rad]
     # --- palmar grasp reflex -------------------------------------------------------------
@@ -53,13 +59,15 @@ class MotionConfig:
         positive = ("control_rate", "trajectory_point_rate", "min_swing_duration",
                     "max_swing_duration", "max_speed", "closing_speed", "opening_speed",
                     "max_lead", "ik_position_tolerance", "ik_orientation_tolerance",
-                    "withdraw_speed_ratio")
+                    "withdraw_speed_ratio", "home_retreat_speed")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
-        non_negative = ("prepare_duration", "hold_duration", "default_object_half_extent",
-                        "palm_clearance", "approach_distance", "withdraw_distance")
+        non_negative = ("prepare_duration", "hold_duration", "touch_stop_hold",
+                        "default_object_half_extent",
+                        "palm_clearance", "approach_distance", "withdraw_distance",
+                        "home_retreat_distance", "home_retreat_lift")
         for name in non_negative:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

@@ -20,7 +20,7 @@ import numpy as np
 from affordance_ros.core.hand_model import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, hand_closure
-from affordance_ros.core.motion.swing_hand import SwingHandPlan, plan_swing_hand
+from affordance_ros.core.motion.swing_hand import Direction, SwingHandPlan, plan_swing_hand
 from affordance_ros.core.tactile import (
     TouchPerception,
     TouchSegment,
@@ -126,6 +126,8 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
     cell.set_hand_targets(last_targets, max_velocities=vmax)
 
     n = int(math.ceil(plan.duration / cell.timestep - 1e-9))
+    stop_state = int(plan.stop_touch_state)
+    stop_hold = reflex.config.touch_stop_hold
     n_obj = len(cell.object_ids)
     rows = {k: [] for k in ("t", "phase", "direction", "palm_position", "palm_velocity",
                             "contacts", "raw", "convolved", "binary", "palm_contact",
@@ -137,13 +139,25 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
     phase_index = {id(p): k for k, p in enumerate(plan.phases)}
     last_phase = -1
     was_enabled = reflex.enabled
-    for _ in range(n):
+    step = 0
+    while step < n:
+        step += 1
         cell.step()
         now = cell.time
         t = now - t0
         reading = cell.tactile()
         sample = perception.process(now, reading.contact, reading.force, reading.zone_names)
         transitions.extend(sample.transitions)
+        if (stop_state >= 0 and int(sample.touch_state) == stop_state
+                and plan.direction_at(t) == Direction.TOWARDS_OBJECT):
+            # The primitive's movement ends on touch: hold the arm where it is.
+            q_arm = cell.kinematics.clip(cell.joint_state().positions[:7])
+            cell.follow_trajectory(plan.joint_names, [
+                {"time_from_start": 0.05, "positions": q_arm.tolist()}], start_time=now)
+            plan = plan.stopped_at(t, stop_hold)
+            phase_index = {id(p): k for k, p in enumerate(plan.phases)}
+            stop_state = -1
+            n = step + int(math.ceil((plan.duration - t) / cell.timestep - 1e-9))
         hand_q = cell.joint_state().positions[7:]
         targets = reflex.update(now, sample, hand_q)
         if not np.array_equal(targets, last_targets):  # targets persist in the cell

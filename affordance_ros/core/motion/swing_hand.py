@@ -36,6 +36,7 @@ runs feed the same points to `SimCell.follow_trajectory`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -117,6 +118,9 @@ class SwingHandPlan:
     ik_error: float  # [m] largest palm position residual of the sampled reach / withdraw
     joint_names: tuple[str, ...] = ARM_JOINT_NAMES
     behavior: str = BEHAVIOR_NAME
+    # A primitive's movement towards the object ends where its segment ended in Phase I:
+    # when the touch state becomes this core.tactile.TouchState value (-1: run the plan out).
+    stop_touch_state: int = -1
 
     # ---------------------------------------------------------------- time queries
     @property
@@ -174,6 +178,26 @@ class SwingHandPlan:
         q = h00 * q0 + h10 * v0 + h01 * q1 + h11 * v1
         v = (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
         return q, v
+
+    def stopped_at(self, t: float, hold: float) -> SwingHandPlan:
+        """This plan cut at plan time t (the movement ended on touch): the phase in flight
+        ends at t, the later ones are dropped, and a `hold` [s] still phase follows. The arm
+        samples after t become one still sample at the planned position (executors hold the
+        arm where it actually is)."""
+        t = float(np.clip(t, 0.0, self.duration))
+        phases = [p for p in self.phases if p.start < t]
+        phases[-1] = dataclasses.replace(phases[-1], end=t)
+        phases.append(Phase("hold", t, t + max(float(hold), 0.0), Direction.NONE))
+        keep = self.times < t
+        q, _ = self.sample(t)
+        times = np.append(self.times[keep], [t, phases[-1].end])
+        positions = np.vstack([self.positions[keep], q, q])
+        velocities = np.vstack([self.velocities[keep], np.zeros((2, len(self.joint_names)))])
+        palms = np.vstack([self.palm_positions[keep], self.palm_positions[keep][-1:],
+                           self.palm_positions[keep][-1:]])
+        return dataclasses.replace(self, phases=tuple(phases), times=times, positions=positions,
+                                   velocities=velocities, palm_positions=palms,
+                                   stop_touch_state=-1)
 
     def trajectory_points(self) -> list[dict]:
         """[{time_from_start, positions, velocities}] (joint_names order, t > 0) for one
@@ -238,13 +262,15 @@ def plan_swing_hand(kinematics: ArmKinematics, speed: float, alpha: float = 0.0,
                     config: MotionConfig | None = None,
                     object_position: Sequence[float] | None = None,
                     object_half_extent: float | None = None,
-                    start_configuration: Sequence[float] | None = None) -> SwingHandPlan:
+                    start_configuration: Sequence[float] | None = None,
+                    withdraw: bool = True) -> SwingHandPlan:
     """Plan swing-hand with speed V = `speed` [m/s] (0 .. config.max_speed), approach azimuth
     `alpha` [rad], initial hand state and reflex-disable moment [s from the plan start, < 0 =
     never], towards `object_position` (centre, default config.default_object_position) whose
     half depth along the approach is `object_half_extent` [m]. The arm starts at
     `start_configuration` (default config.rest_pose); with prepare_duration = 0 the plan
-    starts at the swing's start pose (the arm must be there). Raises PlanningError."""
+    starts at the swing's start pose (the arm must be there). `withdraw=False` plans prepare +
+    reach only (what a towards-object primitive executes). Raises PlanningError."""
     cfg = config or MotionConfig()
     v = float(speed)
     if not (math.isfinite(v) and 0.0 <= v <= cfg.max_speed + 1e-9):
@@ -305,6 +331,19 @@ def plan_swing_hand(kinematics: ArmKinematics, speed: float, alpha: float = 0.0,
     phases.append(Phase("reach", t, t + t_reach, Direction.TOWARDS_OBJECT))
     t += t_reach
     q_through = q[-1]
+    if not withdraw:
+        times.append([t])
+        qs.append(q[-1:])
+        qds.append(np.zeros((1, 7)))
+        palms.append(palm[-1:])
+        return SwingHandPlan(
+            speed=v, alpha=float(alpha), hand_clenched=bool(hand_clenched),
+            reflex_disable_time=float(reflex_disable_time), object_position=c,
+            approach_direction=d, palm_orientation=orn, waypoints=waypoints,
+            configurations={"initial": q_init, "start": q_start, "through": q_through},
+            phases=tuple(phases), times=np.concatenate(times), positions=np.concatenate(qs),
+            velocities=np.concatenate(qds), palm_positions=np.concatenate(palms),
+            reach_peak_speed=float(v_reach), withdraw_peak_speed=0.0, ik_error=float(err_r))
     (ts, q, qd, palm, err_w), t_wd, v_wd = _timed_line(
         kinematics, q_through, waypoints["through"], waypoints["carry"], orn,
         cfg.withdraw_speed_ratio * v, cfg)

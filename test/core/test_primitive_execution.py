@@ -1,0 +1,113 @@
+"""Executing discovered primitives the way their Phase I segments ended: a grasp's reach stops
+once the touch is ON, and the built-in home backs off the object before its joint move. Plans
+on the real kinematic model, executions on the real PyBullet cell (core.phase2 trials)."""
+
+import numpy as np
+import pytest
+
+from affordance_ros.core.tactile import TouchState
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    from affordance_ros.core.motion import ArmKinematics
+
+    with ArmKinematics.from_sim_config() as kin:
+        yield kin
+
+
+def _primitive(final="on", direction="towards_object", initial="off", v=0.17):
+    from affordance_ros.core.discovery import Primitive
+
+    return Primitive("grasp_like", "open", initial, final, True, direction, (0, 0), (0, 0),
+                     5, 5, "", (v * 0.5, v * 1.5), v)
+
+
+def test_only_movements_that_ended_on_touch_stop_on_touch(kinematics):
+    from affordance_ros.core.motion.primitives import plan_primitive, stop_touch_state
+
+    assert stop_touch_state(_primitive("on")) == int(TouchState.ON)  # grasp, drag
+    assert stop_touch_state(_primitive("onf")) == -1  # hit: the touch was brief anyway
+    assert stop_touch_state(_primitive("off")) == -1  # move-hand
+    assert stop_touch_state(_primitive("on", "towards_self", "on")) == -1  # carry
+    plan = plan_primitive(kinematics, _primitive("on"), 0.2)
+    assert plan.stop_touch_state == int(TouchState.ON)
+    assert [p.name for p in plan.phases] == ["prepare", "reach", "hold"]
+
+
+def test_stopped_at_cuts_the_plan_and_holds(kinematics):
+    from affordance_ros.core.motion.primitives import plan_primitive
+    from affordance_ros.core.motion.swing_hand import Direction
+
+    plan = plan_primitive(kinematics, _primitive("on"), 0.0)
+    reach = plan.phase("reach")
+    t = reach.start + 0.4 * reach.duration
+    cut = plan.stopped_at(t, 1.0)
+    assert [p.name for p in cut.phases] == ["prepare", "reach", "hold"]
+    assert cut.phase("reach").end == pytest.approx(t)
+    assert cut.duration == pytest.approx(t + 1.0)
+    assert cut.direction_at(t + 0.5) == Direction.NONE
+    assert cut.stop_touch_state == -1  # stops once
+    assert np.all(np.diff(cut.times) > 0)
+    q_t, _ = plan.sample(t)
+    np.testing.assert_allclose(cut.positions[-1], q_t)
+    np.testing.assert_allclose(cut.velocities[-1], 0.0)
+    # the original is untouched, and a cut in the prepare phase drops the reach
+    assert plan.phase("reach").end == pytest.approx(reach.end)
+    early = plan.stopped_at(0.5 * plan.phase("prepare").end, 0.2)
+    assert [p.name for p in early.phases] == ["prepare", "hold"]
+
+
+def test_home_backs_off_along_the_approach_then_moves_to_rest(kinematics):
+    from affordance_ros.core.motion import MotionConfig, plan_swing_hand
+    from affordance_ros.core.motion.primitives import plan_home
+
+    cfg = MotionConfig()
+    alpha = 0.4
+    q = plan_swing_hand(kinematics, 0.1, alpha).configurations["through"]
+    plan = plan_home(kinematics, q, cfg)
+    assert [p.name for p in plan.phases] == ["retreat", "home", "hold"]
+    p0 = np.asarray(kinematics.forward_kinematics(q)[0])
+    i = int(np.searchsorted(plan.times, plan.phase("retreat").end))
+    d = np.array([np.cos(alpha), np.sin(alpha), 0.0])
+    expected = p0 - cfg.home_retreat_distance * d + [0, 0, cfg.home_retreat_lift]
+    np.testing.assert_allclose(plan.palm_positions[i], expected, atol=0.005)
+    np.testing.assert_allclose(plan.positions[-1], cfg.rest_pose, atol=1e-9)
+    from_rest = plan_home(kinematics, cfg.rest_pose, cfg)
+    assert [p.name for p in from_rest.phases] == ["home", "hold"]
+
+
+@pytest.fixture(scope="module")
+def grasp():
+    from affordance_ros.core.discovery import Primitive
+
+    # the grasp as Phase I finds it (test_phase1: parent V median ~0.17 m/s)
+    return Primitive("open_off_on_reflex_towards_object", "open", "off", "on", True,
+                     "towards_object", (0.0, 0.02), (0.08, 0.16), 50, 50, "grasp",
+                     (0.12, 0.2), 0.17)
+
+
+def _trial(shape, dims, alpha=0.2):
+    from affordance_ros.core.phase2 import Phase2Trial
+
+    return Phase2Trial(0, shape, dims, (0.0, 0.0, 0.0, 1.0), alpha, 5)
+
+
+def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
+    from affordance_ros.core.phase2 import run_phase2_trial
+
+    rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp)
+    assert rec["stopped_on_touch"] and rec["reflex_triggered"]
+    assert rec["status_after"] == "in_hand"
+    assert rec["features_after"][0] > 0.2  # convolved touch: still holding at home
+    assert rec["features_before"][1] == 1.0 and rec["object_displacement"][2] > 0.3
+
+
+def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp):
+    from affordance_ros.core.phase2 import run_phase2_trial
+
+    rec = run_phase2_trial(_trial("box", (0.1, 0.35, 0.2)), grasp)
+    assert rec["stopped_on_touch"] and rec["status_after"] == "on_table"
+    # the reach used to end past the centre: ~half the 10 cm depth + the approach overshoot
+    assert np.linalg.norm(rec["object_displacement"][:2]) < 0.05
+    assert rec["features_after"][0] == 0.0 and rec["features_after"][1] == 1.0
