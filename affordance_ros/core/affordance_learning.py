@@ -274,7 +274,8 @@ def _write_table(path_md: Path, path_csv: Path, header: list[str], rows: list[li
         w.writerows(rows)
     lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
              "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    # a cell's own "|" (the shape channel's |change| norms) would split the Markdown row
+    lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows]
     text = "\n".join(lines) + "\n"
     path_md.write_text(text)
     return text

@@ -1,6 +1,7 @@
 """The learning stage on the toy world: Algorithm 2 structure, predictor, model files, reports."""
 
 import json
+import re
 import zipfile
 
 import numpy as np
@@ -137,6 +138,11 @@ def test_reports(learned, tmp_path):
     t3 = paths["table3"].read_text()
     assert "grasped and disappeared" in t3 and "| id |" in t3
     assert (tmp_path / "table2_channels.csv").read_text().startswith("channel,k_max,k")
+    # every Markdown row has the header's column count (cells' own "|" escaped)
+    for table in (paths["table2"], paths["table3"]):
+        rows = [ln for ln in table.read_text().splitlines() if ln.startswith("|")]
+        cols = {len(re.split(r"(?<!\\)\|", ln)) for ln in rows}
+        assert len(cols) == 1, (table.name, cols)
 
 
 def test_suggested_names_from_prototypes():

@@ -16,7 +16,8 @@ SIM_TIME = {"use_sim_time": True}
 
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory):
-    """Phase I batch (seed 7, 10 + 3 trials) -> primitives; Phase II batch (90 trials) ->
+    """Phase I batch (seed 7, 10 + 3 trials) -> primitives; Phase II batch (90 trials, a third
+    spheres so that some effects are predictable at this size) ->
     a model. In-process, the same cores as the graph."""
     from affordance_ros.core.affordance_learning import LearningConfig, learn_affordances
     from affordance_ros.core.discovery import discover_primitives, save_primitives
@@ -30,14 +31,17 @@ def learned(tmp_path_factory):
     prims = discover_primitives(load_phase1_dataset(out / "executions.jsonl").executions())
     save_primitives(prims, out / "primitives.json")
     grasp = select_primitive(prims, "open off->on reflex towards_object")
-    cfg = Phase2Config(seed=3, boxes=60, cylinders=15, spheres=15)
+    cfg = Phase2Config(seed=3, boxes=45, cylinders=15, spheres=30)  # spheres: roll away
     res = run_phase2_batch(cfg, grasp, out / "relations.jsonl", workers=2)
     assert res.executed + res.planning_failures == 90
     result = learn_affordances(read_relations(out / "relations.jsonl"),
                                LearningConfig(n_train=60, n_test=20, n_opt=2,
                                               learning_curve=(), perfect_baseline=False,
                                               n_jobs=2, min_category_size=5,
-                                              balance="class_weight"))
+                                              balance="class_weight",
+                                              # 90 trials, not 2800: a lower bar keeps a
+                                              # few categories for the graph checks
+                                              accuracy_threshold=0.6))
     result.model.save(out / "model.npz")
     return out, grasp, result
 
@@ -59,8 +63,8 @@ def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, p
            parameters=SIM_TIME)
     launch("range_features", params_files=[config / "range_features.yaml"],
            parameters=SIM_TIME)
-    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
-           parameters=SIM_TIME)
+    motion = launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+                    parameters=SIM_TIME)
     launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
            parameters={**SIM_TIME, "output_dir": str(tmp_path / "phase1"),
                        "primitives_file": str(out / "primitives.json")})
@@ -90,6 +94,8 @@ def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, p
     explorer.wait(timeout=240.0)
     log = explorer.output()
     assert "[Phase II 2/2]" in log and "predict_effect checks:" in log, log[-3000:]
+    # the grasp's reach ends on touch ON in the node as in the batch (core.motion.execution)
+    assert "ends the movement; holding" in motion.output(), motion.output()[-3000:]
 
     # Phase II relation instances: in the dataset and on the wire, consistent
     ds = read_relations(tmp_path / "explorer" / "relations.jsonl")
