@@ -100,8 +100,8 @@ def main(argv=None) -> int:
             out_learn = learn(dataset, out, cfg.seed)
             r = out_learn["result"]
             print(f"learning took {out_learn['learning_time']:.1f} s")
-            print((out / "table_iii.md").read_text() if (out / "table_iii.md").exists()
-                  else "")
+            print((out / "table2_channels.md").read_text())
+            print((out / "table3_categories.md").read_text())
             for ev in (r.computed, r.perfect):
                 if ev is not None:
                     print(f"effect predictor ({ev.name} features): balanced test accuracy "

@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""Phase II over several seeds in batch mode (paper sizes by default: 2000 boxes, 400
+cylinders, 400 spheres per seed), each followed by the full learning stage: trials/min, the
+channel structure (Table II) and effect categories (Table III) beside the paper's, and the
+balanced held-out accuracy with computed and with perfect object information.
+
+    python scripts/benchmark_phase2.py [--primitives output/phase1/primitives.json]
+        [--preset paper] [--seeds 0 1 2] [--workers 2] [--output output/benchmark_phase2]
+
+Without --primitives, Phase I runs first in batch mode (default settings, seed 0). Every seed
+writes <output>/seed_<s>/ (relations.jsonl, resumable, and phase2_batch's reports) and the
+figures go to <output>/benchmark_phase2.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+
+# Paper Table II (channel categories after the predictability checks) and Table III.
+PAPER_TABLE_II = {"visibility": "2", "tactile": "3 -> 2", "position": "3 -> 2",
+                  "shape": "none accepted"}
+PAPER_TABLE_III = ["disappeared", "grasped and disappeared", "grasped", "pushed"]
+
+
+def channel_summary(clustering) -> dict:
+    """channel -> "k_first -> k_final" and accepted, from Algorithm 2's attempts."""
+    out = {}
+    for ch in clustering.channels_:
+        ks = [at.k for at in ch.attempts]
+        final = ch.attempts[-1]
+        text = f"{ks[0]}" if len(ks) == 1 or ks[0] == final.k else f"{ks[0]} -> {final.k}"
+        out[ch.name] = {"k": text, "accepted": bool(ch.accepted),
+                        "final_ovr": [round(float(a), 3) for a in final.ovr_accuracies]}
+    return out
+
+
+def main(argv=None) -> int:
+    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.tools.phase2_batch import (
+        DEFAULT_PARAMS,
+        learn,
+        phase2_config_from_yaml,
+    )
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--primitives", help="Phase I primitives.json (default: run Phase I)")
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="paper")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--output", default="output/benchmark_phase2")
+    args = ap.parse_args(argv)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+
+    primitives = Path(args.primitives) if args.primitives else out / "phase1" / "primitives.json"
+    if not primitives.exists():
+        from affordance_ros.tools import phase1_batch
+
+        print("Phase I (batch, default settings, seed 0) for the grasp primitive", flush=True)
+        if phase1_batch.main(["--output", str(primitives.parent), "--workers",
+                              str(args.workers), "--no-progress"]) != 0:
+            return 1
+    base, signature = phase2_config_from_yaml(DEFAULT_PARAMS)
+    base = Phase2Config.from_dict({**asdict(base), "preset": args.preset})
+    grasp = select_primitive(load_primitives(primitives), signature)
+    print(f"grasp primitive {grasp.name}: V median {grasp.parent_speed_median:.3f} m/s",
+          flush=True)
+
+    runs = []
+    for seed in args.seeds:
+        cfg = replace(base, seed=seed)
+        folder = out / f"seed_{seed}"
+        folder.mkdir(parents=True, exist_ok=True)
+        res = run_phase2_batch(cfg, grasp, folder / "relations.jsonl", workers=args.workers)
+        t0 = time.perf_counter()
+        learned = learn(folder / "relations.jsonl", folder, seed)
+        r = learned["result"]
+        rows = [json.loads(line) for line in
+                (folder / "relations.jsonl").read_text().splitlines()[1:] if line.strip()]
+        status = [row.get("status_after", "") for row in rows]
+        run = {
+            "seed": seed, "trials": len(rows),
+            "executed_now": res.executed, "trials_per_minute":
+                round(res.trials_per_minute, 1) if res.executed else None,
+            "learning_s": round(time.perf_counter() - t0, 1),
+            "in_hand_share": round(status.count("in_hand") / max(len(rows), 1), 3),
+            "fallen_share": round(status.count("fallen") / max(len(rows), 1), 3),
+            "start_pose_touch": int(sum(bool(row.get("start_pose_touch")) for row in rows)),
+            "median_sim_time_s": float(np.median([row.get("sim_time", np.nan) for row in rows])),
+            "channels": channel_summary(r.clustering),
+            "categories": [(c.label, int(c.member_count)) for c in r.model.categories],
+            "computed_accuracy": round(r.computed.test_balanced_accuracy, 3),
+            "perfect_accuracy": (round(r.perfect.test_balanced_accuracy, 3)
+                                 if r.perfect else None),
+            "n_train": int(len(r.train)), "n_test": int(len(r.test)),
+        }
+        runs.append(run)
+        print(json.dumps(run), flush=True)
+
+    print("\n| channel | paper (Table II) | " + " | ".join(f"seed {r['seed']}" for r in runs)
+          + " |")
+    print("|---|---|" + "---|" * len(runs))
+    for ch, paper in PAPER_TABLE_II.items():
+        cells = [f"{r['channels'][ch]['k']}" + ("" if r["channels"][ch]["accepted"]
+                                                 else " (rejected)") for r in runs]
+        print(f"| {ch} | {paper} | " + " | ".join(cells) + " |")
+    print(f"\nTable III, paper: {', '.join(PAPER_TABLE_III)}")
+    for r in runs:
+        cats = ", ".join(f"{name} [{n}]" for name, n in r["categories"])
+        gap = (r["perfect_accuracy"] - r["computed_accuracy"]) if r["perfect_accuracy"] else None
+        print(f"seed {r['seed']}: {cats}; balanced accuracy {r['computed_accuracy']:.3f} "
+              f"computed, {r['perfect_accuracy']} perfect (perfect - computed "
+              f"{gap:+.3f}); train {r['n_train']} / test {r['n_test']}; "
+              f"{r['trials_per_minute']} trials/min")
+    (out / "benchmark_phase2.json").write_text(json.dumps(
+        {"preset": args.preset, "workers": args.workers, "grasp": grasp.name,
+         "paper": {"table_ii": PAPER_TABLE_II, "table_iii": PAPER_TABLE_III},
+         "runs": runs}, indent=1))
+    print(f"\nwrote {out / 'benchmark_phase2.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
