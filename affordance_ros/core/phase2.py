@@ -2,13 +2,17 @@
 
 Every trial places one object of random size (size_min..size_max per dimension) and
 orientation at the fixed reachable spot, perceives it (range image -> Algorithm 1 features),
-executes the grasp primitive b(alpha) with a random approach direction alpha, brings the arm
-back to its rest pose (out of the camera's table view; a grasped object comes along), and
-perceives again once the features stop changing. The relation instance <effect, entity,
-behaviour(alpha)> is f_after - f0 with f = (C, object features) (core.entity_features); the
-simulator's ground truth (shape, dimensions, pose) is stored beside it as the "perfect object
-information" baseline. Trials are seeded from (run seed, trial index) and each runs in a fresh
-PyBullet world, so the dataset does not depend on the worker count or the order of trials.
+executes the grasp primitive b(alpha) with a random approach direction alpha (its reach stops
+once the touch is ON, as the grasp's Phase I segments ended), notes the touch when the grasp
+ends, brings the arm back to its rest pose (out of the camera's table view; a grasped object
+comes along), and perceives again once the features stop changing. f_after = (the touch at
+the grasp's end, the object features seen from home): the camera cannot see the object
+through the hand, and the hand no longer feels it at home unless it carried it. The
+relation instance <effect, entity, behaviour(alpha)> is f_after - f0 with f = (C, object
+features) (core.entity_features); the simulator's ground truth (shape, dimensions, pose) is
+stored beside it as the "perfect object information" baseline. Trials are seeded from (run
+seed, trial index) and each runs in a fresh PyBullet world, so the dataset does not depend on
+the worker count or the order of trials.
 """
 
 from __future__ import annotations
@@ -247,10 +251,13 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
             prev = cur
         if cfg.camera_noise:  # the stored frame has the sensor's noise, like f0
             cur_obj = select_object(_perceive(cell, extractor, True), spot)
-        f_after = entity_vector(float(rec_home.convolved[-1]), object_feature_vector(cur_obj))
+        # C after = the touch when the grasp ends (hand still on the object); the object
+        # features after = the scene once the arm is home (the hand no longer hides it).
+        f_after = entity_vector(float(rec.convolved[-1]), object_feature_vector(cur_obj))
         truth = cell.object_ground_truth()[0]
         extra.update({
             "status_after": truth.status, "reflex_triggered": rec.trigger_time is not None,
+            "touch_at_home": round(float(rec_home.convolved[-1]), 4),
             "stopped_on_touch": rec.plan is not plan,  # the reach ended on touch ON
             "touch_segments": [s.state.name for s in rec.touch_segments()],
             "observe_wait": round(waited, 3), "settled": waited < cfg.max_observe_time,

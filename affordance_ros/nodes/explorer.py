@@ -366,7 +366,8 @@ class Explorer(Node):
 
     async def grasp_trial(self, trial, grasp, execution_id: int, predict=None):
         """Place (or wait for) the object, perceive f0, [await predict(f0)], execute the grasp
-        aimed at the perceived object, go home, perceive f_after once it is stable."""
+        aimed at the perceived object, note the touch, go home, perceive f_after once it is
+        stable."""
         truth = await self.place_object(trial, trial.shape, trial.dimensions,
                                         trial.orientation)
         await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
@@ -383,9 +384,12 @@ class Explorer(Node):
             goal.target.z = 0.0  # the primitive keeps its reach height
             goal.target_half_extent = half_extent_from_widths([s.width for s in obj0.surfaces])
         result = await self.execute(goal)
+        # C after = the touch when the grasp ends (the hand still on the object); the object
+        # features after = the scene once the arm is home and no longer hides it (core.phase2)
+        touch_after = self.convolved_touch
         home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
         obj1, settled = await self.perceive_stable()
-        f_after = entity_vector(self.convolved_touch, object_features(obj1))
+        f_after = entity_vector(touch_after, object_features(obj1))
         return truth, f0, f_after, result, home, settled
 
     async def grasp_primitive(self):

@@ -99,7 +99,9 @@ def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
     rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp)
     assert rec["stopped_on_touch"] and rec["reflex_triggered"]
     assert rec["status_after"] == "in_hand"
-    assert rec["features_after"][0] > 0.2  # convolved touch: still holding at home
+    assert rec["features_after"][0] > 0.2  # convolved touch at the grasp's end
+    assert rec["touch_at_home"] > 0.2  # and still holding at home
+    assert rec["features_after"][1] == 0.0  # carried out of the camera's view
     assert rec["features_before"][1] == 1.0 and rec["object_displacement"][2] > 0.3
 
 
@@ -110,4 +112,5 @@ def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp)
     assert rec["stopped_on_touch"] and rec["status_after"] == "on_table"
     # the reach used to end past the centre: ~half the 10 cm depth + the approach overshoot
     assert np.linalg.norm(rec["object_displacement"][:2]) < 0.05
-    assert rec["features_after"][0] == 0.0 and rec["features_after"][1] == 1.0
+    # still seen from home, and not carried there (C after is the touch at the grasp's end)
+    assert rec["features_after"][1] == 1.0 and rec["touch_at_home"] == 0.0
