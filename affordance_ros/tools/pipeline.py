@@ -34,8 +34,9 @@ from pathlib import Path
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
     # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
-    # (quick: Algorithm 2 finds its first categories from ~300 trials on)
-    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=300,
+    # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,
+    # V 0.09 m/s, that 13 graph executions of seed 0 give; 350 left one)
+    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
                   p2_graph=2, checks=2),
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
                     p2_graph=10, checks=3),
