@@ -10,6 +10,7 @@ motion_controller:
     prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
     hold_duration: 0.5             # s still after the withdraw (outcome settles)
     touch_stop_hold: 1.0           # s still after a primitive stopped on touch (grasp closes)
+    touch_stop_decel: 0.3          # s slowing down along the path to that stop
     min_swing_duration: 0.4        # s reach / withdraw duration bounds; V -> 0 gives the max
     max_swing_duration: 4.0
     max_speed: 0.7                 # m/s largest accepted V

@@ -186,10 +186,12 @@ class MotionController(Node):
             stop = (ex.plan.stop_touch_state >= 0 and msg.touch_state == ex.plan.stop_touch_state
                     and ex.plan.direction_at(ex.rel(t)) == Direction.TOWARDS_OBJECT)
             if stop:
-                ex.plan = ex.plan.stopped_at(ex.rel(t), self.config.touch_stop_hold)
+                ex.plan = ex.plan.stopped_at(ex.rel(t), self.config.touch_stop_hold,
+                                             self.config.touch_stop_decel,
+                                             self.config.trajectory_point_rate)
         self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
-        if stop:
-            self.hold_arm()
+        if stop:  # the same trajectory up to now, then slowing down along it and holding
+            self.traj_pub.publish(self.trajectory_msg(ex.plan, ex.start))
             self.get_logger().info(f"execution {ex.id}: touch {TouchState(msg.touch_state).name}"
                                    f" at {ex.rel(t):.2f} s ends the movement; holding")
         if was_enabled and not ex.reflex.enabled:

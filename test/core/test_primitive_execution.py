@@ -42,20 +42,26 @@ def test_stopped_at_cuts_the_plan_and_holds(kinematics):
     plan = plan_primitive(kinematics, _primitive("on"), 0.0)
     reach = plan.phase("reach")
     t = reach.start + 0.4 * reach.duration
-    cut = plan.stopped_at(t, 1.0)
+    cut = plan.stopped_at(t, 1.0, decel=0.3)
     assert [p.name for p in cut.phases] == ["prepare", "reach", "hold"]
-    assert cut.phase("reach").end == pytest.approx(t)
-    assert cut.duration == pytest.approx(t + 1.0)
+    assert cut.phase("reach").end == pytest.approx(t + 0.3)  # slowing down along the path
+    assert cut.duration == pytest.approx(t + 1.3)
     assert cut.direction_at(t + 0.5) == Direction.NONE
     assert cut.stop_touch_state == -1  # stops once
     assert np.all(np.diff(cut.times) > 0)
-    q_t, _ = plan.sample(t)
-    np.testing.assert_allclose(cut.positions[-1], q_t)
-    np.testing.assert_allclose(cut.velocities[-1], 0.0)
+    # the same trajectory up to t, then at rest where the plan is at t + decel / 2
+    np.testing.assert_allclose(cut.sample(t - 0.1)[0], plan.sample(t - 0.1)[0])
+    np.testing.assert_allclose(cut.sample(t)[1], plan.sample(t)[1], atol=1e-9)
+    i = int(np.searchsorted(plan.times, t + 0.15))
+    np.testing.assert_allclose(cut.positions[-1], plan.positions[i], atol=0.01)
+    np.testing.assert_allclose(cut.velocities[-2:], 0.0)
+    travelled = np.linalg.norm(cut.palm_positions[-1] - cut.palm_positions[0])
+    assert travelled < np.linalg.norm(plan.palm_positions[-1] - plan.palm_positions[0])
     # the original is untouched, and a cut in the prepare phase drops the reach
     assert plan.phase("reach").end == pytest.approx(reach.end)
     early = plan.stopped_at(0.5 * plan.phase("prepare").end, 0.2)
     assert [p.name for p in early.phases] == ["prepare", "hold"]
+    np.testing.assert_allclose(early.positions[-1], early.sample(early.duration)[0])
 
 
 def test_home_backs_off_along_the_approach_then_moves_to_rest(kinematics):
@@ -91,6 +97,22 @@ def _trial(shape, dims, alpha=0.2):
     from affordance_ros.core.phase2 import Phase2Trial
 
     return Phase2Trial(0, shape, dims, (0.0, 0.0, 0.0, 1.0), alpha, 5)
+
+
+def test_grasp_then_carry_lifts_the_phase1_box(grasp):
+    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.motion import run_primitive_trial
+    from affordance_ros.core.sim import SimCell
+
+    carry = Primitive("open_on_on_reflex_towards_self", "open", "on", "on", True,
+                      "towards_self", (0.0, 0.05), (0.0, 0.05), 50, 50, "carry",
+                      (0.08, 0.14), 0.11)
+    with SimCell() as cell:
+        g, c = run_primitive_trial(cell, [grasp, carry], seed=1)
+    assert g.plan.phase("reach").end < g.plan.phase("hold").start + 1e-9
+    assert g.touch_segments()[-1].state == TouchState.ON  # holding when the grasp ends
+    end = c.objects_end[0]
+    assert end.status == "in_hand" and end.position[2] > g.objects_start[0].position[2] + 0.1
 
 
 def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):

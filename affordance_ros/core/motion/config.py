@@ -26,6 +26,8 @@ class MotionConfig:
     hold_duration: float = 0.5  # [s] still at the end of the withdraw (outcome settles)
     touch_stop_hold: float = 1.0  # [s] still after a movement that ended on touch (grasp):
     #                               the reflex closes the hand meanwhile
+    touch_stop_decel: float = 0.3  # [s] slowing down along the path to that stop (an
+    #                                abrupt halt let a pushed object slide off the palm)
     min_swing_duration: float = 0.4  # [s] lower bound of the reach / withdraw durations
     max_swing_duration: float = 4.0  # [s] upper bound (reached as V -> 0)
     max_speed: float = 0.7  # [m/s] largest accepted swing speed V
@@ -64,7 +66,7 @@ class MotionConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
-        non_negative = ("prepare_duration", "hold_duration", "touch_stop_hold",
+        non_negative = ("prepare_duration", "hold_duration", "touch_stop_hold", "touch_stop_decel",
                         "default_object_half_extent",
                         "palm_clearance", "approach_distance", "withdraw_distance",
                         "home_retreat_distance", "home_retreat_lift")

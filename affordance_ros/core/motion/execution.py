@@ -150,11 +150,10 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
         transitions.extend(sample.transitions)
         if (stop_state >= 0 and int(sample.touch_state) == stop_state
                 and plan.direction_at(t) == Direction.TOWARDS_OBJECT):
-            # The primitive's movement ends on touch: hold the arm where it is.
-            q_arm = cell.kinematics.clip(cell.joint_state().positions[:7])
-            cell.follow_trajectory(plan.joint_names, [
-                {"time_from_start": 0.05, "positions": q_arm.tolist()}], start_time=now)
-            plan = plan.stopped_at(t, stop_hold)
+            # The primitive's movement ends on touch: slow down along the path, then hold.
+            plan = plan.stopped_at(t, stop_hold, reflex.config.touch_stop_decel,
+                                   reflex.config.trajectory_point_rate)
+            cell.follow_trajectory(plan.joint_names, plan.trajectory_points(), start_time=t0)
             phase_index = {id(p): k for k, p in enumerate(plan.phases)}
             stop_state = -1
             n = step + int(math.ceil((plan.duration - t) / cell.timestep - 1e-9))

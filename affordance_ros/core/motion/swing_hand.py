@@ -179,25 +179,46 @@ class SwingHandPlan:
         v = (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
         return q, v
 
-    def stopped_at(self, t: float, hold: float) -> SwingHandPlan:
-        """This plan cut at plan time t (the movement ended on touch): the phase in flight
-        ends at t, the later ones are dropped, and a `hold` [s] still phase follows. The arm
-        samples after t become one still sample at the planned position (executors hold the
-        arm where it actually is)."""
+    def stopped_at(self, t: float, hold: float, decel: float = 0.0,
+                   point_rate: float = 60.0) -> SwingHandPlan:
+        """This plan cut at plan time t (the movement ended on touch): the arm slows down
+        along its planned path to rest within `decel` [s] (speed falling linearly, so it
+        travels half as far as it would have at full speed), the phase in flight ends there,
+        the later ones are dropped, and a `hold` [s] still phase follows."""
         t = float(np.clip(t, 0.0, self.duration))
-        phases = [p for p in self.phases if p.start < t]
-        phases[-1] = dataclasses.replace(phases[-1], end=t)
-        phases.append(Phase("hold", t, t + max(float(hold), 0.0), Direction.NONE))
+        decel = max(float(decel), 0.0)
         keep = self.times < t
-        q, _ = self.sample(t)
-        times = np.append(self.times[keep], [t, phases[-1].end])
-        positions = np.vstack([self.positions[keep], q, q])
-        velocities = np.vstack([self.velocities[keep], np.zeros((2, len(self.joint_names)))])
-        palms = np.vstack([self.palm_positions[keep], self.palm_positions[keep][-1:],
-                           self.palm_positions[keep][-1:]])
-        return dataclasses.replace(self, phases=tuple(phases), times=times, positions=positions,
-                                   velocities=velocities, palm_positions=palms,
-                                   stop_touch_state=-1)
+        times, positions, velocities = [self.times[keep]], [self.positions[keep]], \
+            [self.velocities[keep]]
+        taus = np.append(np.arange(0.0, decel, 1.0 / point_rate), decel) if decel > 0 \
+            else np.array([0.0])
+        path_times = []
+        for tau in taus:  # path time s(tau) = t + tau - tau^2 / (2 decel): ds/dtau 1 -> 0
+            s_tau = t + tau - (tau * tau / (2 * decel) if decel > 0 else 0.0)
+            path_times.append(s_tau)
+            _, v = self.sample(s_tau)
+            # positions interpolated linearly: they stay within the samples' range (limits)
+            q = np.array([np.interp(s_tau, self.times, self.positions[:, j])
+                          for j in range(self.positions.shape[1])])
+            times.append([t + tau])
+            positions.append(q[None])
+            velocities.append((v * (1 - tau / decel) if decel > 0 else 0 * v)[None])
+        t_end = t + decel
+        phases = [p for p in self.phases if p.start < t]
+        phases[-1] = dataclasses.replace(phases[-1], end=t_end)
+        phases.append(Phase("hold", t_end, t_end + max(float(hold), 0.0), Direction.NONE))
+        times.append([phases[-1].end])
+        positions.append(positions[-1][-1:])
+        velocities.append(np.zeros((1, len(self.joint_names))))
+        positions = np.concatenate(positions)
+        velocities = np.concatenate(velocities)
+        velocities[-2] = 0.0
+        path_times.append(path_times[-1])  # the hold
+        palms = np.vstack([self.palm_positions[keep], np.column_stack(
+            [np.interp(path_times, self.times, self.palm_positions[:, k]) for k in range(3)])])
+        return dataclasses.replace(self, phases=tuple(phases), times=np.concatenate(times),
+                                   positions=positions, velocities=velocities,
+                                   palm_positions=palms, stop_touch_state=-1)
 
     def trajectory_points(self) -> list[dict]:
         """[{time_from_start, positions, velocities}] (joint_names order, t > 0) for one
