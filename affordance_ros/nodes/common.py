@@ -81,6 +81,12 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT shuts the context down under a spinning executor; rclpy then sometimes
+        # raises RCLError ("the given context is not valid") from the wait set instead of
+        # ExternalShutdownException. That is a clean shutdown too; anything else is not.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             if hasattr(node, "close"):
