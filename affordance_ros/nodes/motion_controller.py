@@ -186,12 +186,13 @@ class MotionController(Node):
             stop = (ex.plan.stop_touch_state >= 0 and msg.touch_state == ex.plan.stop_touch_state
                     and ex.plan.direction_at(ex.rel(t)) == Direction.TOWARDS_OBJECT)
             if stop:
-                ex.plan = ex.plan.stopped_at(ex.rel(t), self.config.touch_stop_hold,
+                t_stop = ex.rel(t)
+                ex.plan = ex.plan.stopped_at(t_stop, self.config.touch_stop_hold,
                                              self.config.touch_stop_decel,
                                              self.config.trajectory_point_rate)
         self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
-        if stop:  # the same trajectory up to now, then slowing down along it and holding
-            self.traj_pub.publish(self.trajectory_msg(ex.plan, ex.start))
+        if stop:  # from now on: slowing down along the same path, then holding
+            self.traj_pub.publish(self.trajectory_msg(ex.plan, ex.start + t_stop, t_stop))
             self.get_logger().info(f"execution {ex.id}: touch {TouchState(msg.touch_state).name}"
                                    f" at {ex.rel(t):.2f} s ends the movement; holding")
         if was_enabled and not ex.reflex.enabled:
@@ -375,10 +376,11 @@ class MotionController(Node):
         await sleep_wall(self, seconds, self._steady_clock)
 
     # ------------------------------------------------------------------ commands
-    def trajectory_msg(self, plan, start: float) -> JointTrajectory:
+    def trajectory_msg(self, plan, start: float, after: float = 0.0) -> JointTrajectory:
+        """The plan's points after plan time `after`, stamped `start` (= when `after` is)."""
         msg = JointTrajectory(joint_names=list(plan.joint_names))
         msg.header.stamp = sec_to_stamp(start)
-        for pt in plan.trajectory_points():
+        for pt in plan.trajectory_points(after):
             point = JointTrajectoryPoint(positions=[float(v) for v in pt["positions"]],
                                          velocities=[float(v) for v in pt["velocities"]])
             point.time_from_start = _duration(pt["time_from_start"])

@@ -153,7 +153,8 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
             # The primitive's movement ends on touch: slow down along the path, then hold.
             plan = plan.stopped_at(t, stop_hold, reflex.config.touch_stop_decel,
                                    reflex.config.trajectory_point_rate)
-            cell.follow_trajectory(plan.joint_names, plan.trajectory_points(), start_time=t0)
+            cell.follow_trajectory(plan.joint_names, plan.trajectory_points(after=t),
+                                   start_time=now)
             phase_index = {id(p): k for k, p in enumerate(plan.phases)}
             stop_state = -1
             n = step + int(math.ceil((plan.duration - t) / cell.timestep - 1e-9))

@@ -220,12 +220,16 @@ class SwingHandPlan:
                                    positions=positions, velocities=velocities,
                                    palm_positions=palms, stop_touch_state=-1)
 
-    def trajectory_points(self) -> list[dict]:
-        """[{time_from_start, positions, velocities}] (joint_names order, t > 0) for one
-        trajectory_msgs/JointTrajectory or `SimCell.follow_trajectory(plan.joint_names,
-        points)`; positions + velocities make the follower interpolate cubically."""
-        return [{"time_from_start": float(t), "positions": q.tolist(), "velocities": v.tolist()}
-                for t, q, v in zip(self.times[1:], self.positions[1:], self.velocities[1:])]
+    def trajectory_points(self, after: float = 0.0) -> list[dict]:
+        """[{time_from_start, positions, velocities}] (joint_names order, t > `after`, times
+        from `after`) for one trajectory_msgs/JointTrajectory or
+        `SimCell.follow_trajectory(plan.joint_names, points)`; positions + velocities make the
+        follower interpolate cubically. `after` > 0: the rest of a plan already running (a
+        controller starts a trajectory stamped in the past now, not where it would be)."""
+        keep = self.times > max(float(after), 0.0) + 1e-9  # t = 0: where the arm starts
+        return [{"time_from_start": float(t - after), "positions": q.tolist(),
+                 "velocities": v.tolist()}
+                for t, q, v in zip(self.times[keep], self.positions[keep], self.velocities[keep])]
 
     def summary(self) -> str:
         ph = ", ".join(f"{p.name} {p.start:.2f}-{p.end:.2f} s" for p in self.phases)
