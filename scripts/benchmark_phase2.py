@@ -100,7 +100,7 @@ def main(argv=None) -> int:
             "computed_accuracy": round(r.computed.test_balanced_accuracy, 3),
             "perfect_accuracy": (round(r.perfect.test_balanced_accuracy, 3)
                                  if r.perfect else None),
-            "n_train": int(len(r.train)), "n_test": int(len(r.test)),
+            "n_train": int(len(r.train_index)), "n_test": int(len(r.test_index)),
         }
         runs.append(run)
         print(json.dumps(run), flush=True)
