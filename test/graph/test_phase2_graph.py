@@ -5,6 +5,7 @@ Phase II trials and live checks: perceive a new object, /predict_effect, execute
 categorise what happened."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -164,9 +165,16 @@ def test_hardware_swap_standin_driver_operator_mode(learned, launch, probe, shar
     # the operator puts a box at the spot and says so
     assert probe.call(place, SpawnObject.Request(shape="box", dimensions=[0.1, 0.1, 0.15]),
                       timeout=20.0).success
-    probe.spin_for(1.0)
-    res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
-    assert res.success, res.message  # perceived features of the stand-in's camera
+    # perceived features of the stand-in's camera (5 Hz; the first frames can take a while
+    # on a loaded machine: ask again until one has reached the learner, bounded)
+    deadline = time.monotonic() + 30.0
+    while True:
+        probe.spin_for(1.0)
+        res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
+        if res.success or "no /perception/objects" not in res.message \
+                or time.monotonic() > deadline:
+            break
+    assert res.success, res.message
     probe.wait_until(lambda: "operator: place the object" in explorer.output(), 30.0,
                      "the explorer asking the operator")
     assert probe.call(placed, Trigger.Request(), timeout=10.0).success
