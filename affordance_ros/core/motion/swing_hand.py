@@ -356,41 +356,36 @@ def plan_swing_hand(kinematics: ArmKinematics, speed: float, alpha: float = 0.0,
     phases.append(Phase("reach", t, t + t_reach, Direction.TOWARDS_OBJECT))
     t += t_reach
     q_through = q[-1]
-    if not withdraw:
+    configurations = {"initial": q_init, "start": q_start, "through": q_through}
+    err_w, v_wd = 0.0, 0.0
+    if not withdraw:  # the reach's end sample, which the withdraw line would start with
         times.append([t])
         qs.append(q[-1:])
         qds.append(np.zeros((1, 7)))
         palms.append(palm[-1:])
-        return SwingHandPlan(
-            speed=v, alpha=float(alpha), hand_clenched=bool(hand_clenched),
-            reflex_disable_time=float(reflex_disable_time), object_position=c,
-            approach_direction=d, palm_orientation=orn, waypoints=waypoints,
-            configurations={"initial": q_init, "start": q_start, "through": q_through},
-            phases=tuple(phases), times=np.concatenate(times), positions=np.concatenate(qs),
-            velocities=np.concatenate(qds), palm_positions=np.concatenate(palms),
-            reach_peak_speed=float(v_reach), withdraw_peak_speed=0.0, ik_error=float(err_r))
-    (ts, q, qd, palm, err_w), t_wd, v_wd = _timed_line(
-        kinematics, q_through, waypoints["through"], waypoints["carry"], orn,
-        cfg.withdraw_speed_ratio * v, cfg)
-    times.append(t + ts)
-    qs.append(q)
-    qds.append(qd)
-    palms.append(palm)
-    phases.append(Phase("withdraw", t, t + t_wd, Direction.TOWARDS_SELF))
-    t += t_wd
-    if cfg.hold_duration > 0:
-        phases.append(Phase("hold", t, t + cfg.hold_duration, Direction.NONE))
-        t += cfg.hold_duration
-        times.append([t])
-        qs.append(q[-1:])
-        qds.append(np.zeros((1, 7)))
-        palms.append(palm[-1:])
+    else:
+        (ts, q, qd, palm, err_w), t_wd, v_wd = _timed_line(
+            kinematics, q_through, waypoints["through"], waypoints["carry"], orn,
+            cfg.withdraw_speed_ratio * v, cfg)
+        times.append(t + ts)
+        qs.append(q)
+        qds.append(qd)
+        palms.append(palm)
+        phases.append(Phase("withdraw", t, t + t_wd, Direction.TOWARDS_SELF))
+        t += t_wd
+        configurations["carry"] = q[-1].copy()
+        if cfg.hold_duration > 0:
+            phases.append(Phase("hold", t, t + cfg.hold_duration, Direction.NONE))
+            t += cfg.hold_duration
+            times.append([t])
+            qs.append(q[-1:])
+            qds.append(np.zeros((1, 7)))
+            palms.append(palm[-1:])
     return SwingHandPlan(
         speed=v, alpha=float(alpha), hand_clenched=bool(hand_clenched),
         reflex_disable_time=float(reflex_disable_time), object_position=c,
         approach_direction=d, palm_orientation=orn, waypoints=waypoints,
-        configurations={"initial": q_init, "start": q_start, "through": q_through,
-                        "carry": q[-1].copy()},
+        configurations=configurations,
         phases=tuple(phases), times=np.concatenate(times), positions=np.concatenate(qs),
         velocities=np.concatenate(qds), palm_positions=np.concatenate(palms),
         reach_peak_speed=v_reach, withdraw_peak_speed=v_wd, ik_error=max(err_r, err_w))
