@@ -6,8 +6,10 @@ the id of the execution in flight) and behaviour events (/behaviors/events: star
 with the behaviour's parameters). An execution is the time span of the hand-state samples that
 carry its id; its series is sampled at the touch samples inside that span, each paired with
 the latest hand-state sample at or before it (zero-order hold). Because the end event can
-overtake the last samples, an ended execution is finalised once the touch stream has passed
-its last hand-state stamp (or after `finalize_timeout` of stream time without samples).
+overtake the last samples of both streams, an ended execution is finalised once the hand-state
+stream has moved on to another id (the controller publishes it continuously: id 0 when idle)
+and the touch stream has passed the execution's last hand-state stamp, or after
+`finalize_timeout` of stream time past the end event.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ class _Pending:
     hand_clenched: bool = False
     started: bool = False
     ended_at: float | None = None  # stamp of the end event
+    hand_done: bool = False  # a hand-state sample with another id came after this one's
     outcome: str = ""
     hand_t: list[float] = field(default_factory=list)
     speed: list[float] = field(default_factory=list)
@@ -59,6 +62,7 @@ class ExecutionAssembler:
         self._touch: deque = deque()  # (t, raw, convolved, binary, touch_state)
         self._pending: dict[int, _Pending] = {}
         self.latest_stamp = float("-inf")
+        self._hand_id: int | None = None  # execution id of the latest hand-state sample
         self.dropped: list[str] = []  # executions that could not be assembled, with reasons
 
     # ---------------------------------------------------------------- inputs
@@ -75,6 +79,11 @@ class ExecutionAssembler:
 
     def on_hand_state(self, t: float, execution_id: int, speed: float, direction: int,
                       reflex_enabled: bool) -> None:
+        execution_id = int(execution_id)
+        if self._hand_id is not None and self._hand_id != execution_id \
+                and self._hand_id in self._pending:
+            self._pending[self._hand_id].hand_done = True
+        self._hand_id = execution_id
         if execution_id == 0:
             return
         p = self._pending.setdefault(int(execution_id), _Pending(int(execution_id)))
@@ -109,8 +118,8 @@ class ExecutionAssembler:
             if p.ended_at is None:
                 continue
             last = p.hand_t[-1] if p.hand_t else p.ended_at
-            if not force and not (self.latest_stamp >= last
-                                  or now >= p.ended_at + self.finalize_timeout):
+            streams_passed = p.hand_done and self.latest_stamp >= last
+            if not force and not (streams_passed or now >= p.ended_at + self.finalize_timeout):
                 continue
             del self._pending[eid]
             ex = self._assemble(p)

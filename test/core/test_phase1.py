@@ -94,12 +94,18 @@ def test_assembler_pairs_touch_samples_with_the_latest_hand_state():
     for k, t in enumerate(t_touch[:40]):
         a.on_touch(t, 0.1, 0.05, 20 <= k < 40, int(TouchState.ON) if 20 <= k < 40 else 0)
     t_hand = 100.001 + np.arange(24) / 60.0 * 0.5  # 120 Hz hand state, offset in time
-    for k, t in enumerate(t_hand):
+    for k, t in enumerate(t_hand[:22]):
         a.on_hand_state(t, 5, 0.01 * k, 1 if k < 12 else 2, k < 18)
     a.on_ended(5, t_hand[-1] + 0.001, "succeeded")
     assert a.poll() == []  # the touch stream has not passed the execution's end yet
     for t in t_touch[40:]:
         a.on_touch(t, 0, 0, False, 0)
+    # the end event and the touch stream overtook the last hand-state samples: wait for them
+    assert a.poll() == []
+    for k, t in enumerate(t_hand[22:], start=22):
+        a.on_hand_state(t, 5, 0.01 * k, 2, False)
+    assert a.poll() == []  # nothing says these were the last ones yet
+    a.on_hand_state(t_hand[-1] + 0.5 / 60, 0, 0.0, 0, True)  # idle: the hand stream moved on
     (ex,) = a.poll()
     s = ex.series
     inside = t_touch[(t_touch >= t_hand[0]) & (t_touch <= t_hand[-1])]
