@@ -81,6 +81,10 @@ class RangeFeatures(Node):
         self.camera_pose = (np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
         self.get_logger().info(f"camera pose from /camera/pose (frame {msg.header.frame_id})")
 
+    def close(self) -> None:
+        self.get_logger().info(f"published objects for {self.frames} camera frames; dropped "
+                               f"{self.sync.dropped} incomplete frames")
+
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=self.warn_period)
 

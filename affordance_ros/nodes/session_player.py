@@ -40,6 +40,9 @@ class SessionPlayer(Node):
         if cfg.rate <= 0:
             log.fatal(f"rate must be positive, not {cfg.rate}")
             raise SetupError("bad rate")
+        if cfg.delay < 0:
+            log.fatal(f"delay must be >= 0 s, not {cfg.delay}")
+            raise SetupError("bad delay")
         try:
             self.selection = TopicFilter.create(cfg.topics, cfg.regex, cfg.exclude)
             self.bag = open_bag(cfg.bag)
@@ -91,10 +94,16 @@ class SessionPlayer(Node):
                 return
             rclpy.spin_once(self, timeout_sec=0.05)
 
+    def _sleep(self, seconds: float) -> None:
+        end = self.get_clock().now() + Duration(seconds=max(0.0, seconds))
+        while self.context.ok() and self.get_clock().now() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
     def play(self) -> None:
         cfg = self.config
         log = self.get_logger()
         self._wait_for_subscribers()
+        self._sleep(cfg.delay)
         pacer = Pacer(should_stop=lambda: not self.context.ok())
         clock_period = int(1e9 / cfg.clock_rate) if cfg.clock_rate > 0 else 0
         if self.clock_pub is not None:
@@ -151,11 +160,13 @@ def parse_cli(argv: list[str]) -> list[Parameter]:
                         help="publish /clock from the recorded times at HZ")
     parser.add_argument("--start-offset", type=float, metavar="SEC")
     parser.add_argument("--wait-for-subscribers", type=float, metavar="SEC")
+    parser.add_argument("-d", "--delay", type=float, metavar="SEC",
+                        help="sleep before playing (after --wait-for-subscribers)")
     args = parser.parse_args(argv)
     mapping = {"bag": args.bag, "rate": args.rate, "loop": args.loop, "topics": args.topics,
                "regex": args.regex, "exclude": args.exclude, "clock_rate": args.clock,
                "start_offset": args.start_offset,
-               "wait_for_subscribers": args.wait_for_subscribers}
+               "wait_for_subscribers": args.wait_for_subscribers, "delay": args.delay}
     return [Parameter(k, value=v) for k, v in mapping.items() if v is not None]
 
 

@@ -261,13 +261,21 @@ def test_playback_into_range_features_reproduces_the_objects(launch, probe, shar
     replay_features = launch("range_features", params_files=[config / "range_features.yaml"],
                              name="range_features_replay")
     replayed = probe.collect(ObjectArray, "/perception/objects", stream_qos(1000))
+    # the replayed objects are volatile: the probe must hear range_features_replay before the
+    # first frame is played (the delay covers the publisher's side of that match)
+    probe.wait_matched(replayed, timeout=30.0)
     player = launch("session_player", extra_args=[
         str(tmp_path / "camera"), "--exclude", "^/perception/objects$",
-        "--wait-for-subscribers", "20"])
-    probe.wait_matched(replayed, timeout=30.0)
+        "--wait-for-subscribers", "20", "--delay", "1.0"])
     probe.wait_until(lambda: not player.alive(), 60.0, "the player to finish")
-    probe.wait_until(lambda: {stamp_ns(m) for m in replayed} >= set(expected), 10.0,
-                     "every recorded frame perceived again")
+    try:
+        probe.wait_until(lambda: {stamp_ns(m) for m in replayed} >= set(expected), 10.0,
+                         "every recorded frame perceived again")
+    except TimeoutError:
+        missing = sorted(set(expected) - {stamp_ns(m) for m in replayed})
+        replay_features.stop(check=False)  # its last log line counts what it published
+        pytest.fail(f"frames {[t / 1e9 for t in missing]} of {len(expected)} not perceived "
+                    f"again\n{player.output()}\n{replay_features.output()}")
     player.stop(check=False)  # it finished on its own
     assert player.returncode == 0, player.output()
     assert "playing /perception/objects" not in player.output()

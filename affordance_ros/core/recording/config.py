@@ -35,4 +35,7 @@ class PlayerConfig:
     clock_rate: float = 0.0            # [Hz] publish /clock from the recorded times; 0 = off
     start_offset: float = 0.0          # [s] skip this much of the recording
     wait_for_subscribers: float = 0.0  # [s] wait (at most) until every topic has a reader
+    # [s] then sleep before playing: a reader's side of a match can lag the writer's, and a
+    # volatile reader misses what was published before it matched (ros2 bag play --delay)
+    delay: float = 0.0
     queue_depth: int = 100             # publisher depth of stream (non-latched) topics
