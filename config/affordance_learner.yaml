@@ -21,7 +21,7 @@ affordance_learner:
       ignore_vanished: true   # position/shape effects of a vanished object: one "absent" group
       n_train: 2200           # paper: 2200 train / 600 test, balanced
       n_test: 600
-      balance: subsample      # or class_weight
+      balance: class_weight   # or subsample (every category cut to the smallest)
       search: coarse_to_fine  # or grid, halving
       search_folds: 5
       n_jobs: 2

@@ -19,7 +19,7 @@ from affordance_ros.core.synthetic_relations import generate_dataset, true_outco
 
 N = 1000
 SMALL = LearningConfig(n_train=600, n_test=160, n_opt=3, learning_curve=(60, 200, 400),
-                       search="coarse_to_fine", n_jobs=1)
+                       search="coarse_to_fine", n_jobs=1, balance="subsample")
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +69,19 @@ def test_predictor_accuracy_and_balanced_split(learned):
     assert result.computed.confusion.sum() == len(result.test_index)
     assert [p["n_train"] for p in result.learning_curve][:2] == [60, 200]
     assert result.timings["learning_stage_s"] < 60
+
+
+def test_class_weight_split_trains_on_everything_but_the_balanced_test_set():
+    from affordance_ros.core.affordance_learning import balanced_split
+
+    y = np.repeat([0, 1, 2, -1], [40, 400, 120, 30])  # unequal categories, some discarded
+    rng = np.random.default_rng(0)
+    train, test = balanced_split(y, 2200, 600, "class_weight", rng)
+    assert list(np.bincount(y[test])) == [10, 10, 10]  # a quarter of the smallest each
+    assert not set(train) & set(test) and np.all(y[train] >= 0)
+    assert len(train) == 560 - 30  # the rest, every category in it
+    train, _ = balanced_split(y, 265, 600, "class_weight", np.random.default_rng(0))
+    assert list(np.bincount(y[train])) == [15, 195, 55]  # capped: proportions kept
 
 
 def test_model_file_round_trip_and_errors(learned, tmp_path):
