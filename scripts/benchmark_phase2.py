@@ -42,8 +42,10 @@ def channel_summary(clustering) -> dict:
 
 
 def main(argv=None) -> int:
+    from affordance_ros.core.affordance_learning import resplit_accuracies
     from affordance_ros.core.discovery import load_primitives
     from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.core.relation_dataset import read_relations
     from affordance_ros.tools.phase2_batch import (
         DEFAULT_PARAMS,
         learn,
@@ -56,6 +58,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--output", default="output/benchmark_phase2")
+    ap.add_argument("--resplits", type=int, default=5,
+                    help="further balanced train/test splits to re-evaluate on (each searched)")
     args = ap.parse_args(argv)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -83,6 +87,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         learned = learn(folder / "relations.jsonl", folder, seed)
         r = learned["result"]
+        resplits = resplit_accuracies(r, read_relations(folder / "relations.jsonl"),
+                                      args.resplits)
         rows = [json.loads(line) for line in
                 (folder / "relations.jsonl").read_text().splitlines()[1:] if line.strip()]
         status = [row.get("status_after", "") for row in rows]
@@ -101,7 +107,13 @@ def main(argv=None) -> int:
             "perfect_accuracy": (round(r.perfect.test_balanced_accuracy, 3)
                                  if r.perfect else None),
             "n_train": int(len(r.train_index)), "n_test": int(len(r.test_index)),
+            "resplits": resplits,
         }
+        for key in ("computed", "perfect"):
+            values = [row[key] for row in resplits if key in row]
+            if values:
+                run[f"{key}_resplit_mean"] = round(float(np.mean(values)), 3)
+                run[f"{key}_resplit_sd"] = round(float(np.std(values)), 3)
         runs.append(run)
         print(json.dumps(run), flush=True)
 
@@ -120,6 +132,11 @@ def main(argv=None) -> int:
               f"computed, {r['perfect_accuracy']} perfect (perfect - computed "
               f"{gap:+.3f}); train {r['n_train']} / test {r['n_test']}; "
               f"{r['trials_per_minute']} trials/min")
+        if "computed_resplit_mean" in r:
+            print(f"  over {len(r['resplits'])} more balanced splits: computed "
+                  f"{r['computed_resplit_mean']:.3f} +- {r['computed_resplit_sd']:.3f}, perfect "
+                  f"{r.get('perfect_resplit_mean', float('nan')):.3f} +- "
+                  f"{r.get('perfect_resplit_sd', float('nan')):.3f}")
     (out / "benchmark_phase2.json").write_text(json.dumps(
         {"preset": args.preset, "workers": args.workers, "grasp": grasp.name,
          "paper": {"table_ii": PAPER_TABLE_II, "table_iii": PAPER_TABLE_III},

@@ -253,6 +253,37 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
                           curve, timings)
 
 
+def resplit_accuracies(result: LearningResult, dataset: RelationDataset, repeats: int = 5
+                       ) -> list[dict]:
+    """Balanced held-out accuracy on `repeats` further random splits of the same categories,
+    each with its own hyperparameter search on its training set (so no test instance has
+    informed the C and gamma it is tested with). A balanced test set is limited by the smallest
+    category (60 instances -> 15 each), so one split's figure moves by several points; the
+    spread over splits says how much. Returns [{"computed", "perfect"}, ...]."""
+    cfg = result.config
+    y = result.clustering.labels_
+    x = predictor_inputs(dataset)
+    xp = None
+    if result.perfect is not None:
+        poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
+        xp = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha, poses)
+    class_weight = "balanced" if cfg.balance == "class_weight" else None
+    out = []
+    for r in range(repeats):
+        rng = np.random.default_rng([cfg.seed, 1 + r])
+        train, test = balanced_split(y, cfg.n_train, cfg.n_test, cfg.balance, rng)
+        row = {}
+        for key, ev, xx in (("computed", result.computed, x), ("perfect", result.perfect, xp)):
+            if ev is None:
+                continue
+            p = EffectPredictor(search=cfg.search, cv=cfg.search_folds,
+                                class_weight=class_weight, calibrate=False, n_jobs=cfg.n_jobs,
+                                random_state=cfg.seed + 1 + r).fit(xx[train], y[train])
+            row[key] = float(balanced_accuracy_score(y[test], p.predict(xx[test])))
+        out.append(row)
+    return out
+
+
 # -- reports --------------------------------------------------------------------------------
 def _fmt(v, nd=3) -> str:
     if v is None or (isinstance(v, float) and not np.isfinite(v)):

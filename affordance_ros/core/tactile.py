@@ -222,7 +222,7 @@ class TouchPerception:
         stamp, contacts, palm_contact = self.validate(stamp, contacts, forces, zone_names)
         cfg = self.config
         raw = float(contacts.sum()) / cfg.num_zones
-        self._history = np.roll(self._history, 1)
+        self._history[1:] = self._history[:-1]  # shift by one (numpy copies the overlap)
         self._history[0] = raw
         convolved = float(self.kernel @ self._history)
         binary = convolved > cfg.threshold

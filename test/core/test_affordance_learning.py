@@ -71,6 +71,18 @@ def test_predictor_accuracy_and_balanced_split(learned):
     assert result.timings["learning_stage_s"] < 60
 
 
+def test_resplits_reevaluate_on_other_balanced_splits(learned):
+    from affordance_ros.core.affordance_learning import resplit_accuracies
+
+    ds, result = learned
+    rows = resplit_accuracies(result, ds, repeats=3)
+    assert len(rows) == 3 and all(set(r) == {"computed", "perfect"} for r in rows)
+    computed = [r["computed"] for r in rows]
+    assert len(set(computed)) > 1  # other test sets, not the first split again
+    assert all(abs(a - result.computed.test_balanced_accuracy) < 0.15 for a in computed)
+    assert resplit_accuracies(result, ds, repeats=3) == rows  # seeded
+
+
 def test_class_weight_split_trains_on_everything_but_the_balanced_test_set():
     from affordance_ros.core.affordance_learning import balanced_split
 

@@ -124,6 +124,7 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
     measured = cell.joint_state().positions[7:]
     last_targets = reflex.update(t0, None, measured)
     cell.set_hand_targets(last_targets, max_velocities=vmax)
+    last_closure = hand_closure(last_targets)  # recomputed only when the targets change
 
     n = int(math.ceil(plan.duration / cell.timestep - 1e-9))
     stop_state = int(plan.stop_touch_state)
@@ -163,6 +164,7 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
         if not np.array_equal(targets, last_targets):  # targets persist in the cell
             cell.set_hand_targets(targets, max_velocities=vmax)
             last_targets = targets
+            last_closure = hand_closure(targets)
 
         ph = plan.phase_at(t)
         k = phase_index[id(ph)]
@@ -187,10 +189,9 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
         rows["touch_state"].append(int(sample.touch_state))
         rows["reflex_enabled"].append(reflex.enabled)
         rows["reflex_triggered"].append(reflex.triggered)
-        rows["closure_command"].append(hand_closure(targets))
+        rows["closure_command"].append(last_closure)
         rows["hand_positions"].append(hand_q)
-        rows["object_positions"].append(
-            [o.position for o in cell.object_ground_truth()] if n_obj else np.zeros((0, 3)))
+        rows["object_positions"].append(cell.object_positions())
 
     arr = {k: np.asarray(v) for k, v in rows.items()}
     hand_positions = arr["hand_positions"].reshape(-1, len(HAND_JOINT_NAMES))

@@ -581,6 +581,12 @@ class SimCell:
     def object_ids(self) -> tuple[int, ...]:
         return tuple(self._objects)
 
+    def object_positions(self) -> np.ndarray:
+        """(n_objects, 3) centre positions [m]: object_ground_truth()'s positions without its
+        contact and velocity queries (cheap enough for every step)."""
+        return np.array([p.getBasePositionAndOrientation(body, physicsClientId=self.client)[0]
+                         for body in self._objects], float).reshape(-1, 3)
+
     def object_ground_truth(self) -> list[obj.ObjectState]:
         """State of every object. status: in_hand (>= 2 tactile zones touch it and the table
         does not), fallen (centre below the table top or outside the table footprint),
