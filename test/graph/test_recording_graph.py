@@ -336,6 +336,11 @@ def test_bad_input_gives_clear_errors(launch, probe, ros_domain, tmp_path):
     probe.wait_until(lambda: not player.alive(), 20.0, "the player to give up")
     assert player.proc.returncode == 1 and "is not an MCAP file" in player.output()
     player.stop(check=False)
+    player = launch("session_player", extra_args=[str(tmp_path / "out" / "typeless"),
+                                                  "--delay", "-1"])
+    probe.wait_until(lambda: not player.alive(), 20.0, "the player to refuse the delay")
+    assert player.proc.returncode == 1 and "delay must be >= 0 s, not -1.0" in player.output()
+    player.stop(check=False)
 
     bag_dir = tmp_path / "out" / "typeless"
     from mcap.reader import make_reader
