@@ -260,26 +260,31 @@ def resplit_accuracies(result: LearningResult, dataset: RelationDataset, repeats
     informed the C and gamma it is tested with). A balanced test set is limited by the smallest
     category (60 instances -> 15 each), so one split's figure moves by several points; the
     spread over splits says how much. Returns [{"computed", "perfect"}, ...]."""
-    cfg = result.config
-    y = result.clustering.labels_
-    x = predictor_inputs(dataset)
-    xp = None
+    inputs = {"computed": predictor_inputs(dataset)}
     if result.perfect is not None:
         poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
-        xp = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha, poses)
+        inputs["perfect"] = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha,
+                                             poses)
+    return split_accuracies(result.clustering.labels_, inputs, result.config, repeats)
+
+
+def split_accuracies(y, inputs: dict[str, np.ndarray], config: LearningConfig,
+                     repeats: int = 5) -> list[dict]:
+    """For each of `repeats` seeded balanced splits of the categories y (-1 = unused), the
+    balanced test accuracy of a searched predictor per input matrix: [{name: accuracy}, ...].
+    Every input sees the same split, so the inputs' figures compare pair by pair."""
+    cfg = config
     class_weight = "balanced" if cfg.balance == "class_weight" else None
     out = []
     for r in range(repeats):
         rng = np.random.default_rng([cfg.seed, 1 + r])
         train, test = balanced_split(y, cfg.n_train, cfg.n_test, cfg.balance, rng)
         row = {}
-        for key, ev, xx in (("computed", result.computed, x), ("perfect", result.perfect, xp)):
-            if ev is None:
-                continue
+        for name, xx in inputs.items():
             p = EffectPredictor(search=cfg.search, cv=cfg.search_folds,
                                 class_weight=class_weight, calibrate=False, n_jobs=cfg.n_jobs,
                                 random_state=cfg.seed + 1 + r).fit(xx[train], y[train])
-            row[key] = float(balanced_accuracy_score(y[test], p.predict(xx[test])))
+            row[name] = float(balanced_accuracy_score(y[test], p.predict(xx[test])))
         out.append(row)
     return out
 
