@@ -11,6 +11,7 @@ affordance_learner:
     perception_timeout: 2.0   # [s] older /perception/objects count as "no object in view"
     learning:
       seed: 0
+      channels: [visibility, tactile, position, shape]  # effect channels Algorithm 2 clusters
       k_max: 5                # Algorithm 2: X-means upper bound per channel
       n_opt: 5                # X-means runs per channel and k_max
       accuracy_threshold: 0.75  # one-vs-rest balanced accuracy a category needs

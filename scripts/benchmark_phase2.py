@@ -9,7 +9,9 @@ balanced held-out accuracy with computed and with perfect object information.
 
 Without --primitives, Phase I runs first in batch mode (default settings, seed 0). Every seed
 writes <output>/seed_<s>/ (relations.jsonl, resumable, and phase2_batch's reports) and the
-figures go to <output>/benchmark_phase2.json.
+figures go to <output>/benchmark_phase2.json. A seed whose relations.jsonl is complete is only
+learned again, so `--channels visibility tactile position` re-learns the same data without the
+shape channel (reports in seed_<s>/channels_.../, figures in benchmark_phase2_channels_....json).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ def channel_summary(clustering) -> dict:
 def main(argv=None) -> int:
     from affordance_ros.core.affordance_learning import resplit_accuracies
     from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.entity_features import CHANNEL_ORDER
     from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
     from affordance_ros.core.relation_dataset import read_relations
     from affordance_ros.tools.phase2_batch import (
@@ -60,7 +63,12 @@ def main(argv=None) -> int:
     ap.add_argument("--output", default="output/benchmark_phase2")
     ap.add_argument("--resplits", type=int, default=5,
                     help="further balanced train/test splits to re-evaluate on (each searched)")
+    ap.add_argument("--channels", nargs="+", default=list(CHANNEL_ORDER),
+                    help="effect channels Algorithm 2 clusters (reports then go to "
+                         "seed_<s>/channels_<names>/)")
     args = ap.parse_args(argv)
+    channels = tuple(args.channels)
+    variant = "" if channels == CHANNEL_ORDER else "channels_" + "_".join(channels)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -85,7 +93,8 @@ def main(argv=None) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         res = run_phase2_batch(cfg, grasp, folder / "relations.jsonl", workers=args.workers)
         t0 = time.perf_counter()
-        learned = learn(folder / "relations.jsonl", folder, seed)
+        learned = learn(folder / "relations.jsonl", folder / variant if variant else folder,
+                        seed, channels=channels)
         r = learned["result"]
         resplits = resplit_accuracies(r, read_relations(folder / "relations.jsonl"),
                                       args.resplits)
@@ -122,7 +131,8 @@ def main(argv=None) -> int:
     print("|---|---|" + "---|" * len(runs))
     for ch, paper in PAPER_TABLE_II.items():
         cells = [f"{r['channels'][ch]['k']}" + ("" if r["channels"][ch]["accepted"]
-                                                 else " (rejected)") for r in runs]
+                                                 else " (rejected)")
+                 if ch in r["channels"] else "not clustered" for r in runs]
         print(f"| {ch} | {paper} | " + " | ".join(cells) + " |")
     print(f"\nTable III, paper: {', '.join(PAPER_TABLE_III)}")
     for r in runs:
@@ -137,11 +147,13 @@ def main(argv=None) -> int:
                   f"{r['computed_resplit_mean']:.3f} +- {r['computed_resplit_sd']:.3f}, perfect "
                   f"{r.get('perfect_resplit_mean', float('nan')):.3f} +- "
                   f"{r.get('perfect_resplit_sd', float('nan')):.3f}")
-    (out / "benchmark_phase2.json").write_text(json.dumps(
+    summary = out / f"benchmark_phase2{'_' + variant if variant else ''}.json"
+    summary.write_text(json.dumps(
         {"preset": args.preset, "workers": args.workers, "grasp": grasp.name,
+         "channels": list(channels),
          "paper": {"table_ii": PAPER_TABLE_II, "table_iii": PAPER_TABLE_III},
          "runs": runs}, indent=1))
-    print(f"\nwrote {out / 'benchmark_phase2.json'}")
+    print(f"\nwrote {summary}")
     return 0
 
 

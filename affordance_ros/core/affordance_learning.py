@@ -45,6 +45,7 @@ class LearningConfig:
 
     seed: int = 0
     # Algorithm 2
+    channels: tuple[str, ...] = CHANNEL_ORDER  # effect channels clustered (e.g. without shape)
     k_max: int = 5
     n_opt: int = 5
     accuracy_threshold: float = 0.75  # balanced accuracy, one-vs-rest
@@ -70,6 +71,11 @@ class LearningConfig:
     position_change: float = 0.03
 
     def __post_init__(self):
+        object.__setattr__(self, "channels", tuple(self.channels))  # frozen: YAML gives lists
+        unknown = [c for c in self.channels if c not in CHANNEL_ORDER]
+        if unknown or not self.channels or len(set(self.channels)) != len(self.channels):
+            raise ValueError(f"channels must be distinct names out of {CHANNEL_ORDER}, not "
+                             f"{list(self.channels)}")
         if self.balance not in ("subsample", "class_weight"):
             raise ValueError(f"balance must be 'subsample' or 'class_weight', not "
                              f"{self.balance!r}")
@@ -181,7 +187,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
 
     t0 = time.perf_counter()
     clustering = ChannelEffectClustering(
-        channels=CHANNEL_ORDER, k_max=cfg.k_max, n_opt=cfg.n_opt,
+        channels=cfg.channels, k_max=cfg.k_max, n_opt=cfg.n_opt,
         accuracy_threshold=cfg.accuracy_threshold, check_folds=cfg.check_folds,
         check_max_samples=cfg.check_max_samples, check_C=cfg.check_C,
         min_category_size=cfg.min_category_size, ignore_vanished=cfg.ignore_vanished,

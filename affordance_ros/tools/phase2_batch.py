@@ -44,8 +44,9 @@ def _progress(iterable, total):
                 mininterval=2.0, file=sys.stderr)
 
 
-def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2) -> dict:
-    """Algorithm 2 + the effect predictor on `dataset`; model and reports into `out`."""
+def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2, **config) -> dict:
+    """Algorithm 2 + the effect predictor on `dataset`; model and reports into `out`.
+    `config`: further LearningConfig fields (e.g. channels)."""
     from affordance_ros.core.affordance_learning import (
         LearningConfig,
         learn_affordances,
@@ -55,7 +56,8 @@ def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2) -> dict:
 
     data = read_relations(dataset)
     t0 = time.perf_counter()
-    result = learn_affordances(data, LearningConfig(seed=seed, n_jobs=n_jobs))
+    out.mkdir(parents=True, exist_ok=True)
+    result = learn_affordances(data, LearningConfig(seed=seed, n_jobs=n_jobs, **config))
     elapsed = time.perf_counter() - t0
     result.model.save(out / "model.npz")
     paths = write_reports(result, out)

@@ -83,6 +83,18 @@ def test_resplits_reevaluate_on_other_balanced_splits(learned):
     assert resplit_accuracies(result, ds, repeats=3) == rows  # seeded
 
 
+def test_a_channel_subset_clusters_only_those_channels():
+    ds = generate_dataset(400, seed=3)
+    cfg = LearningConfig(channels=("visibility", "tactile"), n_opt=2, learning_curve=(),
+                         perfect_baseline=False, n_jobs=1)
+    result = learn_affordances(ds, cfg)
+    assert [ch.name for ch in result.clustering.channels_] == ["visibility", "tactile"]
+    assert set(result.clustering.accepted_channels_) <= {"visibility", "tactile"}
+    assert len(result.model.categories) >= 2
+    with pytest.raises(ValueError, match="channels must be"):
+        LearningConfig(channels=("visibility", "colour"))
+
+
 def test_class_weight_split_trains_on_everything_but_the_balanced_test_set():
     from affordance_ros.core.affordance_learning import balanced_split
 
