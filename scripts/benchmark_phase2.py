@@ -105,7 +105,8 @@ def main(argv=None) -> int:
             "seed": seed, "trials": len(rows),
             "executed_now": res.executed, "trials_per_minute":
                 round(res.trials_per_minute, 1) if res.executed else None,
-            "learning_s": round(time.perf_counter() - t0, 1),
+            "learning_s": round(time.perf_counter() - t0, 1),  # with resplits and reports
+            "learning_stage_s": round(r.timings["learning_stage_s"], 1),
             "in_hand_share": round(status.count("in_hand") / max(len(rows), 1), 3),
             "fallen_share": round(status.count("fallen") / max(len(rows), 1), 3),
             "start_pose_touch": int(sum(bool(row.get("start_pose_touch")) for row in rows)),
