@@ -72,7 +72,8 @@ class SimBridge(Node):
         self.pacer = Pacer(self.real_time_factor, sim_start=self.cell.time)
 
         qos = stream_qos(depth)
-        self.clock_pub = self.create_publisher(Clock, "/clock", stream_qos(10))
+        # 240 Hz: a keep-last 10 writer drops ticks a reader (a recorder) is 40 ms late for
+        self.clock_pub = self.create_publisher(Clock, "/clock", qos)
         self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
         self.tactile_pub = self.create_publisher(TactileContacts, "/tactile/contacts", qos)
         cam_qos = stream_qos(10)

@@ -243,7 +243,8 @@ def test_playback_into_range_features_reproduces_the_objects(launch, probe, shar
     rec = recorder(launch, tmp_path, "camera", topics=topics)
     wait_recording(probe, rec, topics)
     before = len(live)
-    probe.wait_until(lambda: len(live) >= before + 12, 30.0, "12 frames while recording")
+    # 16 frames, so that >= 10 complete ones survive a loaded machine's startup losses
+    probe.wait_until(lambda: len(live) >= before + 16, 30.0, "16 frames while recording")
     rec.stop()
     features.stop()
     bridge.stop()
