@@ -13,8 +13,11 @@ def test_touch_state_sequences_over_dds(launch, probe, share_dir):
     from affordance_ros.nodes.common import stamp_to_sec
     from affordance_ros.tools.tactile_demo import stream_scenarios
 
+    # ~1 kHz and every sample must come back: deep queues on the node's side too, so a probe
+    # (or node) that stalls for more than 100 ms under load does not lose samples
     node = launch("tactile_preprocessor",
-                  params_files=[share_dir / "config" / "tactile_preprocessor.yaml"])
+                  params_files=[share_dir / "config" / "tactile_preprocessor.yaml"],
+                  parameters={"qos_depth": 10000})
     scenarios = [sc.slow_grasp(), sc.fast_hit(), sc.no_contact(), sc.slow_grasp()]
     results, signals, sent = stream_scenarios(probe, scenarios, pace=4.0)
 
