@@ -28,10 +28,10 @@ def main(argv=None) -> int:
     from affordance_ros.core.affordance_learning import (
         LearningConfig,
         learn_affordances,
+        perfect_inputs,
         predictor_inputs,
         split_accuracies,
     )
-    from affordance_ros.core.effect_predictor import perfect_features
     from affordance_ros.core.entity_features import CHANNELS
     from affordance_ros.core.relation_dataset import read_relations
 
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
         cfg = LearningConfig(seed=seed, perfect_baseline=False, learning_curve=())
         y = learn_affordances(ds, cfg).clustering.labels_
         x = predictor_inputs(ds)
-        xp = perfect_features(ds.shape, ds.dimensions, ds.alpha, ds.pose)
+        xp = perfect_inputs(ds)
         rotation = Rotation.from_quat(np.asarray(ds.pose)[:, 3:]).as_matrix().reshape(-1, 9)
         shape = CHANNELS["shape"]
         no_shape = np.delete(x, np.arange(x.shape[1])[shape], axis=1)

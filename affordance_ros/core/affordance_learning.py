@@ -121,6 +121,13 @@ def predictor_inputs(dataset: RelationDataset) -> np.ndarray:
     return np.hstack([dataset.features_before, dataset.alpha])
 
 
+def perfect_inputs(dataset: RelationDataset) -> np.ndarray:
+    """The "perfect object information" inputs of every instance (extents only when every
+    instance has a 7-number pose)."""
+    poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
+    return perfect_features(dataset.shape, dataset.dimensions, dataset.alpha, poses)
+
+
 def balanced_split(y, n_train, n_test, balance, rng):
     """(train, test) row indices into y (>= 0 = category; -1 rows are never used)."""
     classes = np.unique(y[y >= 0])
@@ -217,8 +224,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
     perfect = None
     xp = None
     if cfg.perfect_baseline and all(s in SHAPES for s in dataset.shape):
-        poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
-        xp = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha, poses)
+        xp = perfect_inputs(dataset)
         t0 = time.perf_counter()
         pp = make(calibrate=False).fit(xp[train], y[train])
         perfect = _evaluate("perfect", pp, xp, y, train, test, m, t0)
@@ -268,9 +274,7 @@ def resplit_accuracies(result: LearningResult, dataset: RelationDataset, repeats
     spread over splits says how much. Returns [{"computed", "perfect"}, ...]."""
     inputs = {"computed": predictor_inputs(dataset)}
     if result.perfect is not None:
-        poses = dataset.pose if all(len(q) == 7 for q in dataset.pose) else None
-        inputs["perfect"] = perfect_features(dataset.shape, dataset.dimensions, dataset.alpha,
-                                             poses)
+        inputs["perfect"] = perfect_inputs(dataset)
     return split_accuracies(result.clustering.labels_, inputs, result.config, repeats)
 
 

@@ -86,7 +86,7 @@ class ExecutionAssembler:
         self._hand_id = execution_id
         if execution_id == 0:
             return
-        p = self._pending.setdefault(int(execution_id), _Pending(int(execution_id)))
+        p = self._pending.setdefault(execution_id, _Pending(execution_id))
         if p.hand_t and t <= p.hand_t[-1]:
             return
         p.hand_t.append(float(t))
