@@ -27,7 +27,9 @@ motion_controller:
     withdraw_distance: 0.15        # m carry point: back from the object centre...
     withdraw_lift: 0.2             # m ...and up
     withdraw_speed_ratio: 1.0      # withdraw palm peak speed = ratio x V
-    # built-in home: back off the object, then a joint move to rest_pose
+    # built-in home: back off the object, then a joint move to home_pose (effects are
+    # observed from there: a carried object hangs beside the table, out of the camera's ROI)
+    home_pose: [-1.2, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0]  # rad, palm at (0.23, -0.59, 1.32)
     home_retreat_distance: 0.1     # m palm back along its approach direction...
     home_retreat_lift: 0.1         # m ...and up
     home_retreat_speed: 0.3        # m/s palm peak speed of the retreat

@@ -64,7 +64,7 @@ def test_stopped_at_cuts_the_plan_and_holds(kinematics):
     np.testing.assert_allclose(early.positions[-1], early.sample(early.duration)[0])
 
 
-def test_home_backs_off_along_the_approach_then_moves_to_rest(kinematics):
+def test_home_backs_off_along_the_approach_then_moves_beside_the_table(kinematics):
     from affordance_ros.core.motion import MotionConfig, plan_swing_hand
     from affordance_ros.core.motion.primitives import plan_home
 
@@ -78,8 +78,10 @@ def test_home_backs_off_along_the_approach_then_moves_to_rest(kinematics):
     d = np.array([np.cos(alpha), np.sin(alpha), 0.0])
     expected = p0 - cfg.home_retreat_distance * d + [0, 0, cfg.home_retreat_lift]
     np.testing.assert_allclose(plan.palm_positions[i], expected, atol=0.005)
-    np.testing.assert_allclose(plan.positions[-1], cfg.rest_pose, atol=1e-9)
-    from_rest = plan_home(kinematics, cfg.rest_pose, cfg)
+    np.testing.assert_allclose(plan.positions[-1], cfg.home_pose, atol=1e-9)
+    # home is off the table's footprint (x from 0.40): what the hand carries hangs beside it
+    assert plan.palm_positions[-1][0] < 0.40 - 0.12
+    from_rest = plan_home(kinematics, cfg.rest_pose, cfg)  # palm down: nothing to back off
     assert [p.name for p in from_rest.phases] == ["home", "hold"]
 
 
@@ -125,6 +127,16 @@ def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
     assert rec["touch_at_home"] > 0.2  # and still holding at home
     assert rec["features_after"][1] == 0.0  # carried out of the camera's view
     assert rec["features_before"][1] == 1.0 and rec["object_displacement"][2] > 0.3
+
+
+def test_a_carried_taller_box_is_out_of_view_at_home_too(grasp):
+    from affordance_ros.core.phase2 import run_phase2_trial
+
+    # Carried to the old home (the rest pose, palm over the table's corner) this box hung
+    # inside the camera's table region and was still perceived.
+    rec = run_phase2_trial(_trial("box", (0.10, 0.10, 0.14)), grasp)
+    assert rec["status_after"] == "in_hand"
+    assert rec["features_after"][1] == 0.0
 
 
 def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp):

@@ -45,7 +45,13 @@ class MotionConfig:
     withdraw_distance: float = 0.15  # [m] carry point: this far back from the object centre...
     withdraw_lift: float = 0.20  # [m] ...and this high above the reach height
     withdraw_speed_ratio: float = 1.0  # withdraw peak palm speed = ratio x V
-    # --- built-in home: first back off the object, then a joint move to the rest pose -----
+    # --- built-in home: first back off the object, then a joint move to home_pose ---------
+    # home_pose is where the robot observes effects from: the rest pose turned further about
+    # the S axis, palm at (0.23, -0.59, 1.32), so a carried object hangs beside the table
+    # (x < 0.40), outside the camera's table region; at the rest pose (palm over the table's
+    # corner) it hung 40 cm above the table top and was still perceived.
+    home_pose: tuple[float, float, float, float, float, float, float] = (
+        -1.2, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)  # [rad]
     home_retreat_distance: float = 0.10  # [m] palm back along its approach direction...
     home_retreat_lift: float = 0.10  # [m] ...and up (a joint move alone can sweep the object)
     home_retreat_speed: float = 0.3  # [m/s] palm peak speed of that retreat
@@ -76,8 +82,9 @@ class MotionConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {value}")
         if self.min_swing_duration > self.max_swing_duration:
             raise ValueError("min_swing_duration > max_swing_duration")
-        if len(self.rest_pose) != 7 or len(self.default_object_position) != 3:
-            raise ValueError("rest_pose needs 7 values, default_object_position 3")
+        if len(self.rest_pose) != 7 or len(self.home_pose) != 7 \
+                or len(self.default_object_position) != 3:
+            raise ValueError("rest_pose and home_pose need 7 values, default_object_position 3")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> MotionConfig:

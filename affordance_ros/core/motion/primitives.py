@@ -138,10 +138,10 @@ HOME_BEHAVIOR = "home"
 def _retreat_line(kinematics: ArmKinematics, q0: np.ndarray, cfg: MotionConfig):
     """The palm line back along the palm's approach axis and up (a _timed_line result), or
     None when there is nothing to retreat from (home_retreat_* = 0, a palm pointing up or down,
-    the arm already at rest) or the line leaves the workspace."""
+    the arm already home) or the line leaves the workspace."""
     if cfg.home_retreat_distance <= 0 and cfg.home_retreat_lift <= 0:
         return None
-    if np.allclose(q0, cfg.rest_pose, atol=1e-3):
+    if np.allclose(q0, cfg.home_pose, atol=1e-3):
         return None
     p0, orientation = kinematics.forward_kinematics(q0)
     p0, orientation = np.asarray(p0, float), np.asarray(orientation, float)
@@ -159,15 +159,16 @@ def _retreat_line(kinematics: ArmKinematics, q0: np.ndarray, cfg: MotionConfig):
 def plan_home(kinematics: ArmKinematics, start_configuration: Sequence[float],
               config: MotionConfig | None = None, duration: float | None = None,
               hold: float | None = None, hand_clenched: bool = False) -> SwingHandPlan:
-    """Back to the rest pose: a retreat (palm back along its approach axis and up, see
-    MotionConfig.home_retreat_*), a minimum-jerk joint move like swing-hand's prepare phase,
-    then hold still for `hold` [s] (default hold_duration). Not a discovered primitive: the
-    posture the robot observes effects from (the arm is out of the camera's table view). The
+    """To the home pose (MotionConfig.home_pose): a retreat (palm back along its approach
+    axis and up, see MotionConfig.home_retreat_*), a minimum-jerk joint move like swing-hand's
+    prepare phase, then hold still for `hold` [s] (default hold_duration). Not a discovered
+    primitive: the posture the robot observes effects from (the arm and anything it carries
+    are beside the table, out of the camera's table view). The
     reflex keeps whatever the hand holds (see GraspReflex.reset(holding=...))."""
     cfg = config or MotionConfig()
     # A measured configuration may sit a hair past a limit (an arm pressing on something).
     q0 = kinematics.clip(np.asarray(start_configuration, float).reshape(7))
-    q1 = np.asarray(cfg.rest_pose, float)
+    q1 = np.asarray(cfg.home_pose, float)
     dt = 1.0 / cfg.trajectory_point_rate
     ts, q, qd, phases, t = [], [], [], [], 0.0
     retreat = _retreat_line(kinematics, q0, cfg)
