@@ -4,9 +4,9 @@ Every trial places one object of random size (size_min..size_max per dimension) 
 orientation at the fixed reachable spot, perceives it (range image -> Algorithm 1 features),
 executes the grasp primitive b(alpha) with a random approach direction alpha (its reach stops
 once the touch is ON, as the grasp's Phase I segments ended), notes the touch when the grasp
-ends, brings the arm back to its rest pose (out of the camera's table view; a grasped object
-comes along), and perceives again once the features stop changing. f_after = (the touch at
-the grasp's end, the object features seen from home): the camera cannot see the object
+ends, brings the arm to its home pose (beside the table, out of the camera's table view; a
+grasped object comes along), and perceives again once the features stop changing. f_after =
+(the touch at the grasp's end, the object features seen from home): the camera cannot see the object
 through the hand, and the hand no longer feels it at home unless it carried it. The
 relation instance <effect, entity, behaviour(alpha)> is f_after - f0 with f = (C, object
 features) (core.entity_features); the simulator's ground truth (shape, dimensions, pose) is
@@ -51,7 +51,7 @@ class Phase2Config:
     size_max: float = 0.40
     alpha_max: float = 0.5  # [rad] approach direction alpha ~ U[-alpha_max, alpha_max]
     settle_time: float = 0.3  # [s sim] after placing, before perceiving f0
-    home_duration: float = 1.0  # [s] joint move to the rest pose after the grasp's retreat
+    home_duration: float = 1.0  # [s] joint move to the home pose after the grasp's retreat
     observe_hold: float = 0.3  # [s] still before the first f_after frame
     stable_tolerance: float = 0.01  # f_after = first frame whose features moved less
     stable_interval: float = 0.2  # [s] between the frames compared
