@@ -146,3 +146,16 @@ def test_cli(outputs, tmp_path):
     assert "Range-image figure: not run." in md
     assert "| Phase I | 3.0 |" in md
     assert Path(out / "figures" / "phase2_confusion_matrix.png").is_file()
+
+
+def test_paper_category_matching_ignores_numbering_and_moved():
+    from affordance_ros.tools.report import matches_paper_category
+
+    assert matches_paper_category("grasped and moved", "grasped")
+    assert matches_paper_category("grasped and moved (3)", "grasped")
+    assert matches_paper_category("pushed (2)", "pushed")
+    assert matches_paper_category("grasped and disappeared", "grasped and disappeared")
+    assert not matches_paper_category("grasped and disappeared", "grasped")
+    assert not matches_paper_category("disappeared", "grasped and disappeared")
+    assert not matches_paper_category("pushed", "grasped")
+    assert not matches_paper_category(None, "pushed")

@@ -309,6 +309,14 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
                   "Table I (this run, all discovered primitives)")
 
 
+def matches_paper_category(name: str, paper_name: str) -> bool:
+    """Whether a suggested category name (core.effects) is the paper's category: the same
+    words up to a numbering suffix, "pushed (2)", and "and moved", which names a grasped
+    object that also moved ("grasped and moved" is the paper's "grasped")."""
+    base = re.sub(r" \(\d+\)$", "", name or "")
+    return base in (paper_name, f"{paper_name} and moved")
+
+
 def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report) -> None:
     doc.heading(2, "3. Phase II: effect categories (Tables II-III)")
     if phase2_dir is None or not (phase2_dir / "table3_categories.csv").is_file():
@@ -345,18 +353,19 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report)
     if t3:
         h, r3 = t3
         cats = [dict(zip(h, r)) for r in r3]
-    names = [c.get("suggested name", "") for c in cats]
     rows = []
     for name in paper["table_iii"]:
-        ours = [c for c in cats if c.get("suggested name") == name]
+        ours = [c for c in cats if matches_paper_category(c.get("suggested name"), name)]
         rows.append([name, "found" if ours else "**missing**",
                      "; ".join(f"id {c['id']}: {c['members']} members, one-vs-rest "
                                f"{c.get('one-vs-rest bal. acc.', '-')}" for c in ours)])
     for c in cats:
-        if c.get("suggested name") not in paper["table_iii"]:
+        if not any(matches_paper_category(c.get("suggested name"), n)
+                   for n in paper["table_iii"]):
             rows.append(["-", f"extra: {c.get('suggested name')}",
                          f"id {c['id']}: {c['members']} members"])
-    found = sum(n in names for n in paper["table_iii"])
+    found = sum(any(matches_paper_category(c.get("suggested name"), n) for c in cats)
+                for n in paper["table_iii"])
     rep.headline["categories"] = len(cats)
     rep.headline["paper_categories_found"] = f"{found}/{len(paper['table_iii'])}"
     doc.table(["paper category", "here", "details"], rows,
