@@ -353,19 +353,16 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report)
     if t3:
         h, r3 = t3
         cats = [dict(zip(h, r)) for r in r3]
-    rows = []
+    rows, matched = [], set()
     for name in paper["table_iii"]:
         ours = [c for c in cats if matches_paper_category(c.get("suggested name"), name)]
+        matched.update(c["id"] for c in ours)
         rows.append([name, "found" if ours else "**missing**",
                      "; ".join(f"id {c['id']}: {c['members']} members, one-vs-rest "
                                f"{c.get('one-vs-rest bal. acc.', '-')}" for c in ours)])
-    for c in cats:
-        if not any(matches_paper_category(c.get("suggested name"), n)
-                   for n in paper["table_iii"]):
-            rows.append(["-", f"extra: {c.get('suggested name')}",
-                         f"id {c['id']}: {c['members']} members"])
-    found = sum(any(matches_paper_category(c.get("suggested name"), n) for c in cats)
-                for n in paper["table_iii"])
+    found = sum(row[1] == "found" for row in rows)
+    rows += [["-", f"extra: {c.get('suggested name')}", f"id {c['id']}: {c['members']} members"]
+             for c in cats if c["id"] not in matched]
     rep.headline["categories"] = len(cats)
     rep.headline["paper_categories_found"] = f"{found}/{len(paper['table_iii'])}"
     doc.table(["paper category", "here", "details"], rows,
