@@ -7,7 +7,8 @@ balanced splits (each with its own C, gamma search).
         [more relations.jsonl] [--repeats 5]
 
 Inputs (each + alpha): computed f0 (32 entries); perfect (type one-hot, dimensions, half
-extents along / across the approach and vertically); perfect + the object's world rotation
+extents along / across the approach and vertically, the orientation moments in the approach
+frame: core.effect_predictor.approach_moments); perfect + the object's world rotation
 matrix; perfect + f0's shape channel (27: visible surfaces' pixel counts, sizes, normals);
 computed without f0's shape channel. Categories are learned with the run's seed, as
 benchmark_phase2 does. If perfect + f0 shape closes the gap and the rotation

@@ -55,7 +55,8 @@ def perfect_features(shapes, dimensions, alpha, poses=None) -> np.ndarray:
     dimensions [m] (box x, y, z; cylinder d, d, h; sphere d, d, d), then, given the
     ground-truth `poses` ([x, y, z, qx, qy, qz, qw] per object), the object's half extents
     [m] along the approach direction d(alpha), across it and vertically (what the hand meets:
-    a box turned 45 degrees is deeper than its sides), then alpha."""
+    a box turned 45 degrees is deeper than its sides) and its orientation in that frame
+    (approach_moments, 6 values), then alpha."""
     rows = []
     alpha = np.asarray(alpha, float).reshape(len(shapes), -1)
     for i, (shape, dims, a) in enumerate(zip(shapes, dimensions, alpha)):
@@ -72,17 +73,24 @@ def perfect_features(shapes, dimensions, alpha, poses=None) -> np.ndarray:
             pose = np.asarray(poses[i], float)
             if pose.shape != (7,) or not np.all(np.isfinite(pose)):
                 raise ValueError(f"object {i}: pose must be 7 finite numbers, got {poses[i]}")
-            extents = approach_extents(shape, d, pose[3:], float(a[0]))
+            extents = (approach_extents(shape, d, pose[3:], float(a[0]))
+                       + approach_moments(shape, d, pose[3:], float(a[0])))
         rows.append(onehot + canon + list(extents) + list(a))
     return np.asarray(rows, float)
+
+
+def _approach_frame(quaternion, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """(object rotation matrix, rows d(alpha) = (cos, sin, 0), z x d, world z)."""
+    r = Rotation.from_quat(np.asarray(quaternion, float)).as_matrix()  # scalar-last xyzw
+    axes = np.array([[math.cos(alpha), math.sin(alpha), 0.0],
+                     [-math.sin(alpha), math.cos(alpha), 0.0], [0.0, 0.0, 1.0]])
+    return r, axes
 
 
 def approach_extents(shape: str, dims, quaternion, alpha: float) -> list[float]:
     """Half extents [m] of the object along d(alpha) = (cos, sin, 0), across it (z x d) and
     along world z, from its dimensions and orientation (xyzw)."""
-    r = Rotation.from_quat(np.asarray(quaternion, float)).as_matrix()  # scalar-last xyzw
-    axes = np.array([[math.cos(alpha), math.sin(alpha), 0.0],
-                     [-math.sin(alpha), math.cos(alpha), 0.0], [0.0, 0.0, 1.0]])
+    r, axes = _approach_frame(quaternion, alpha)
     out = []
     for u in axes:
         local = r.T @ u  # u in the object's frame
@@ -94,6 +102,29 @@ def approach_extents(shape: str, dims, quaternion, alpha: float) -> list[float]:
         else:
             out.append(dims[0] / 2)
     return out
+
+
+def approach_moments(shape: str, dims, quaternion, alpha: float) -> list[float]:
+    """The object's orientation relative to the approach, free of its symmetries: the tensor
+    M = sum_i h_i^2 a_i a_i^T over its axes a_i with half sizes h_i (box: 3 axes; cylinder:
+    axis h/2, radius in the plane across it; sphere: radius^2 I), expressed in the approach
+    frame (d(alpha), z x d, z), as sign(m) sqrt(|m|) [m] of m_dd, m_cc, m_zz, m_dc, m_dz,
+    m_cz. A box's half turn or a cylinder flipped end over end gives the same M, but unlike
+    the extents it tells a box turned +30 degrees from one turned -30 degrees, and which way
+    a lying cylinder points. (Rotation matrices or quaternions would not be unique.)"""
+    r, axes = _approach_frame(quaternion, alpha)
+    if shape == "box":
+        m = r @ np.diag((np.asarray(dims, float) / 2) ** 2) @ r.T
+    elif shape == "cylinder":
+        a = r[:, 2]
+        m = ((dims[0] / 2) ** 2 * (np.eye(3) - np.outer(a, a))
+             + (dims[1] / 2) ** 2 * np.outer(a, a))
+    else:
+        m = (dims[0] / 2) ** 2 * np.eye(3)
+    m = axes @ m @ axes.T
+    v = np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]])
+    v[np.abs(v) < 1e-15] = 0.0  # rounding residue, which the square root would blow up
+    return (np.sign(v) * np.sqrt(np.abs(v))).tolist()
 
 
 # -- the RBF decision function from arrays --------------------------------------------------

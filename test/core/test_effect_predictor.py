@@ -92,10 +92,30 @@ def test_perfect_features_with_poses_give_the_extents_the_hand_meets():
     f = perfect_features(["box", "box", "cylinder", "sphere"],
                          [[0.1, 0.2, 0.3], [0.1, 0.1, 0.3], [0.1, 0.4], [0.2]],
                          [[0.0], [0.0], [0.0], [0.3]], poses)
-    assert f.shape == (4, 10)
+    assert f.shape == (4, 16)
     np.testing.assert_allclose(f[0, 6:9], [0.05, 0.1, 0.15])
     np.testing.assert_allclose(f[1, 6:9], [0.1 * s, 0.1 * s, 0.15])  # the diagonal faces d
     np.testing.assert_allclose(f[2, 6:9], [0.05, 0.2, 0.05], atol=1e-12)
-    np.testing.assert_allclose(f[3, 6:10], [0.1, 0.1, 0.1, 0.3])
+    np.testing.assert_allclose(f[3, 6:9], [0.1, 0.1, 0.1])
+    # orientation moments: axis-aligned box = its half sizes, no cross terms
+    np.testing.assert_allclose(f[0, 9:15], [0.05, 0.1, 0.15, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(f[2, 9:15], [0.05, 0.2, 0.05, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(f[3, 9:16], [0.1, 0.1, 0.1, 0, 0, 0, 0.3], atol=1e-12)
+
+
+def test_orientation_moments_tell_mirror_turns_apart_but_not_symmetric_ones():
+    def yaw(deg):
+        h = np.radians(deg) / 2
+        return [0.65, 0, 0.9, 0, 0, np.sin(h), np.cos(h)]
+
+    dims = [[0.1, 0.3, 0.2]] * 4
+    f = perfect_features(["box"] * 4, dims, [[0.0]] * 4,
+                         [yaw(30), yaw(-30), yaw(210), yaw(30)])
+    np.testing.assert_allclose(f[0, 6:9], f[1, 6:9])  # the extents cannot tell +-30 deg
+    assert f[0, 12] * f[1, 12] < 0 and abs(f[0, 12]) > 0.05  # the d-across moment can
+    np.testing.assert_allclose(f[0], f[2], atol=1e-12)  # a half turn is the same box
+    # turning the object by +30 deg = approaching it from -30 deg
+    g = perfect_features(["box"], dims[:1], [[np.radians(-30)]], [yaw(0)])
+    np.testing.assert_allclose(f[3, 6:15], g[0, 6:15], atol=1e-12)
     with pytest.raises(ValueError, match="pose must be 7 finite numbers"):
         perfect_features(["sphere"], [[0.2]], [[0.0]], [[0, 0, 0]])
