@@ -4,7 +4,9 @@ executions/min (core.phase1.run_phase1_batch) and Phase II grasp trials/min
 (core.phase2.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
 
 Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
-trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered from
+trials. Phase II also prints its physics floor: the trials' median simulated time, stepped at
+the rate of the hand pressing a box (benchmark_sim), i.e. trials/min if nothing but physics
+cost time. Phase II needs the discovered grasp primitive: from --primitives, else discovered from
 this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no grasp).
 
     source scripts/env.sh && flock /tmp/affordance_cpu.lock \
@@ -21,6 +23,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmark_sim's press setup
 
 from affordance_ros.core.discovery import discover_primitives, load_primitives  # noqa: E402
 from affordance_ros.core.phase1 import (  # noqa: E402
@@ -64,20 +67,46 @@ def find_grasp(primitives_file: str | None, datasets: list[Path], tmp: Path):
         return select_primitive(discover_primitives(executions), GRASP_SIGNATURE)
 
 
-def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path) -> dict:
+def physics_floor(sim_times: list[float], runs: int = 3) -> dict:
+    """What physics alone costs a Phase II trial: its simulated time in 240 Hz steps at the
+    step rate of the hand pressing a box (scripts/benchmark_sim.py), with everything else
+    (planning, tactile, reflex, rendering, perception, world setup) free."""
+    from benchmark_sim import press_setup, step_rate
+
+    from affordance_ros.core.sim.cell import SimCell
+
+    with SimCell(seed=0) as cell:
+        rates = []
+        for _ in range(runs):
+            press_setup(cell)
+            rates.append(step_rate(cell, 2400))
+        timestep = cell.timestep
+    steps = statistics.median(sim_times) / timestep
+    seconds = steps / statistics.median(rates)
+    return {"median_sim_time_s": statistics.median(sim_times), "steps_per_trial": steps,
+            "press_steps_per_s": statistics.median(rates), "physics_s_per_trial": seconds,
+            "floor_trials_per_min_1_worker": 60.0 / seconds}
+
+
+def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path
+                ) -> tuple[dict, list[float]]:
     from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch
 
     rates = {w: [] for w in workers}
+    sim_times = []
     for k in range(runs):
         cfg = Phase2Config(seed=k)
         for w in workers:
             res = run_phase2_batch(cfg, grasp, tmp / f"p2_seed{k}_w{w}.jsonl", workers=w,
                                    limit=trials)
             rates[w].append(res.trials_per_minute)
+            with open(res.dataset) as f:  # header line, then one record per trial
+                sim_times += [r["sim_time"] for r in map(json.loads, list(f)[1:])
+                              if "sim_time" in r]
             print(f"  Phase II run {k + 1}, {w} worker(s): {res.executed} trials "
                   f"({res.planning_failures} unplannable) in {res.wall_time:.1f} s = "
                   f"{res.trials_per_minute:.0f}/min", flush=True)
-    return rates
+    return rates, sim_times
 
 
 def main() -> int:
@@ -109,11 +138,25 @@ def main() -> int:
             else:
                 print(f"Phase II batch: {args.phase2_trials} grasp trials per run "
                       f"(grasp {grasp.name}, V {grasp.parent_speed_median:.3f} m/s)")
-                p2 = phase2_runs(grasp, args.phase2_trials, args.runs, args.workers, tmp)
+                p2, sim_times = phase2_runs(grasp, args.phase2_trials, args.runs,
+                                            args.workers, tmp)
                 for w, r in p2.items():
                     figures["phase2"][str(w)] = r
                     print(f"Phase II: {w} worker(s): median {statistics.median(r):.0f} "
-                          f"trials/min")
+                          f"trials/min = {2800 / statistics.median(r):.1f} min for the "
+                          f"paper's 2800")
+                if sim_times:
+                    floor = physics_floor(sim_times)
+                    figures["phase2_physics_floor"] = floor
+                    one = statistics.median(p2[min(p2)]) / min(p2)
+                    print(f"Phase II physics floor: {floor['steps_per_trial']:.0f} steps a "
+                          f"trial (median {floor['median_sim_time_s']:.2f} s sim) at "
+                          f"{floor['press_steps_per_s']:.0f} steps/s = "
+                          f"{floor['physics_s_per_trial']:.2f} s: at most "
+                          f"{floor['floor_trials_per_min_1_worker']:.0f} trials/min a worker "
+                          f"if nothing but physics cost time (measured "
+                          f"{one:.0f}/min a worker, "
+                          f"{one / floor['floor_trials_per_min_1_worker']:.0%} of it)")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
     return 0

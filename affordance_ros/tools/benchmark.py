@@ -130,6 +130,13 @@ def _exploration(j: dict) -> dict:
         if w != "error":
             out[f"phase2_batch_{w}w"] = result(f"Phase II batch exploration, {w} worker(s)",
                                                _med(runs), "trials/min", runs)
+    floor = j.get("phase2_physics_floor")
+    if floor:
+        out["phase2_physics_floor"] = result(
+            "Phase II physics floor, 1 worker (the trials' sim time stepped, nothing else)",
+            floor["floor_trials_per_min_1_worker"], "trials/min", None,
+            f"{floor['steps_per_trial']:.0f} steps a trial at "
+            f"{floor['press_steps_per_s']:.0f} steps/s")
     return out
 
 
