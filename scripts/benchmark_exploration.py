@@ -4,10 +4,11 @@ executions/min (core.phase1.run_phase1_batch) and Phase II grasp trials/min
 (core.phase2.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
 
 Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
-trials. Phase II also prints its physics floor: the trials' median simulated time, stepped at
-the rate of the hand pressing a box (benchmark_sim), i.e. trials/min if nothing but physics
-cost time. Phase II needs the discovered grasp primitive: from --primitives, else discovered from
-this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no grasp).
+trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered
+from this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no
+grasp). Phase II also prints its physics floor: how long pybullet.stepSimulation takes in
+--phase2-trials further trials in this process, i.e. trials/min if nothing but physics cost
+time.
 
     source scripts/env.sh && flock /tmp/affordance_cpu.lock \
         python scripts/benchmark_exploration.py [--runs 3] [--phase1-trials 20] [--phase2-trials 12]
@@ -20,10 +21,10 @@ import json
 import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmark_sim's press setup
 
 from affordance_ros.core.discovery import discover_primitives, load_primitives  # noqa: E402
 from affordance_ros.core.phase1 import (  # noqa: E402
@@ -67,25 +68,37 @@ def find_grasp(primitives_file: str | None, datasets: list[Path], tmp: Path):
         return select_primitive(discover_primitives(executions), GRASP_SIGNATURE)
 
 
-def physics_floor(sim_times: list[float], runs: int = 3) -> dict:
-    """What physics alone costs a Phase II trial: its simulated time in 240 Hz steps at the
-    step rate of the hand pressing a box (scripts/benchmark_sim.py), with everything else
-    (planning, tactile, reflex, rendering, perception, world setup) free."""
-    from benchmark_sim import press_setup, step_rate
+def physics_floor(grasp, trials: int) -> dict:
+    """What physics alone costs a Phase II trial: `trials` trials (seed 0) in this process
+    with pybullet.stepSimulation timed, i.e. trials/min if planning, tactile, reflex,
+    rendering, perception and world setup were free."""
+    import pybullet
 
-    from affordance_ros.core.sim.cell import SimCell
+    from affordance_ros.core.phase2 import Phase2Config, phase2_trials, run_phase2_trial
 
-    with SimCell(seed=0) as cell:
-        rates = []
-        for _ in range(runs):
-            press_setup(cell)
-            rates.append(step_rate(cell, 2400))
-        timestep = cell.timestep
-    steps = statistics.median(sim_times) / timestep
-    seconds = steps / statistics.median(rates)
-    return {"median_sim_time_s": statistics.median(sim_times), "steps_per_trial": steps,
-            "press_steps_per_s": statistics.median(rates), "physics_s_per_trial": seconds,
-            "floor_trials_per_min_1_worker": 60.0 / seconds}
+    step = pybullet.stepSimulation
+    spent = [0.0, 0]
+
+    def timed_step(*a, **k):
+        t0 = time.perf_counter()
+        out = step(*a, **k)
+        spent[0] += time.perf_counter() - t0
+        spent[1] += 1
+        return out
+
+    cfg = Phase2Config(seed=0)
+    pybullet.stepSimulation = timed_step  # SimCell looks it up on the module at every step
+    try:
+        t0 = time.perf_counter()
+        for trial in phase2_trials(cfg)[:trials]:
+            run_phase2_trial(trial, grasp, cfg)
+        wall = time.perf_counter() - t0
+    finally:
+        pybullet.stepSimulation = step
+    physics = spent[0] / trials
+    return {"trials": trials, "steps_per_trial": spent[1] / trials,
+            "physics_s_per_trial": physics, "wall_s_per_trial": wall / trials,
+            "physics_share": spent[0] / wall, "floor_trials_per_min_1_worker": 60.0 / physics}
 
 
 def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path
@@ -145,18 +158,15 @@ def main() -> int:
                     print(f"Phase II: {w} worker(s): median {statistics.median(r):.0f} "
                           f"trials/min = {2800 / statistics.median(r):.1f} min for the "
                           f"paper's 2800")
-                if sim_times:
-                    floor = physics_floor(sim_times)
-                    figures["phase2_physics_floor"] = floor
-                    one = statistics.median(p2[min(p2)]) / min(p2)
-                    print(f"Phase II physics floor: {floor['steps_per_trial']:.0f} steps a "
-                          f"trial (median {floor['median_sim_time_s']:.2f} s sim) at "
-                          f"{floor['press_steps_per_s']:.0f} steps/s = "
-                          f"{floor['physics_s_per_trial']:.2f} s: at most "
-                          f"{floor['floor_trials_per_min_1_worker']:.0f} trials/min a worker "
-                          f"if nothing but physics cost time (measured "
-                          f"{one:.0f}/min a worker, "
-                          f"{one / floor['floor_trials_per_min_1_worker']:.0%} of it)")
+                floor = physics_floor(grasp, args.phase2_trials)
+                figures["phase2_physics_floor"] = floor
+                rate = floor["floor_trials_per_min_1_worker"]
+                print(f"Phase II physics floor: {floor['steps_per_trial']:.0f} physics steps "
+                      f"a trial (median sim time {statistics.median(sim_times):.2f} s) take "
+                      f"{floor['physics_s_per_trial']:.2f} s of its "
+                      f"{floor['wall_s_per_trial']:.2f} s ({floor['physics_share']:.0%}): at "
+                      f"most {rate:.0f} trials/min a worker if nothing but physics cost time "
+                      f"= {2800 / (2 * rate):.1f} min for 2800 with 2 ideal workers")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
     return 0

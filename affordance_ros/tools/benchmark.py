@@ -133,10 +133,10 @@ def _exploration(j: dict) -> dict:
     floor = j.get("phase2_physics_floor")
     if floor:
         out["phase2_physics_floor"] = result(
-            "Phase II physics floor, 1 worker (the trials' sim time stepped, nothing else)",
+            "Phase II physics floor, 1 worker (stepSimulation alone)",
             floor["floor_trials_per_min_1_worker"], "trials/min", None,
-            f"{floor['steps_per_trial']:.0f} steps a trial at "
-            f"{floor['press_steps_per_s']:.0f} steps/s")
+            f"{floor['steps_per_trial']:.0f} steps a trial, "
+            f"{100 * floor['physics_share']:.0f}% of its wall time")
     return out
 
 
