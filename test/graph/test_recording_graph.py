@@ -102,8 +102,13 @@ def test_recording_of_a_live_sim_session_matches_the_wire(launch, probe, share_d
     spawn_box(probe)
 
     topics = [*STREAMS, "/camera/pose", "/tactile/touch_state"]
+    before = {t: probe.node.count_subscribers(t) for t in STREAMS}
     rec = recorder(launch, tmp_path, "live", topics=topics)
     wait_recording(probe, rec, topics)
+    # A logged subscription is not yet a discovered one: on a loaded machine the first /clock
+    # reached the recorder after the window had opened.
+    probe.wait_until(lambda: all(probe.node.count_subscribers(t) > before[t] for t in STREAMS),
+                     20.0, "the recorder's subscriptions discovered")
     clock = received["/clock"]
     probe.wait_until(lambda: len(clock) > 0, 10.0, "/clock")
     t0 = stamp_ns(clock[-1]) + 300_000_000      # window opens 0.3 s of sim time from now
@@ -126,13 +131,24 @@ def test_recording_of_a_live_sim_session_matches_the_wire(launch, probe, share_d
             stamps = [stamp_ns(m) for m in bag[topic]]
             # subscribed before the window opened and still after it closed
             assert min(stamps) < t0 and max(stamps) > t1, (reader.__name__, topic)
-            recorded = window(bag[topic])
-            assert len(recorded) == len(wire[topic]), (reader.__name__, topic)
-            assert [stamp_ns(m) for m in recorded] == [stamp_ns(m) for m in wire[topic]]
-        # custom types decoded field by field
-        for got, sent in zip(window(bag["/tactile/signal"]), wire["/tactile/signal"]):
-            assert (got.raw, got.convolved, got.binary, got.touch_state) == (
-                sent.raw, sent.convolved, sent.binary, sent.touch_state)
+            recorded = [stamp_ns(m) for m in window(bag[topic])]
+            # Everything the probe heard was recorded, in order. On a loaded machine the probe
+            # can hear less than the recorder (seen: 856 of 918 joint states): a slow reader
+            # loses samples once the writer's keep-last history wraps.
+            heard = [stamp_ns(m) for m in wire[topic]]
+            assert set(heard) <= set(recorded), (reader.__name__, topic)
+            assert recorded == sorted(recorded), (reader.__name__, topic)
+            assert len(recorded) >= len(heard) > 0, (reader.__name__, topic)
+        # custom types decoded field by field, matched by stamp
+        sent_by_stamp = {stamp_ns(m): m for m in wire["/tactile/signal"]}
+        compared = 0
+        for got in window(bag["/tactile/signal"]):
+            sent = sent_by_stamp.get(stamp_ns(got))
+            if sent is not None:
+                compared += 1
+                assert (got.raw, got.convolved, got.binary, got.touch_state) == (
+                    sent.raw, sent.convolved, sent.binary, sent.touch_state)
+        assert compared == len(sent_by_stamp) > 0
         got, sent = window(bag["/perception/objects"])[-1], wire["/perception/objects"][-1]
         assert len(got.objects) == len(sent.objects) == 1
         assert np.array_equal(np.asarray(got.objects[0].features), sent.objects[0].features)
