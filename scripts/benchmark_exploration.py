@@ -7,8 +7,7 @@ Every run starts a fresh dataset; run k uses seed k, and both worker counts exec
 trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered
 from this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no
 grasp). Phase II also prints its physics floor: how long pybullet.stepSimulation takes in
---phase2-trials further trials in this process, i.e. trials/min if nothing but physics cost
-time.
+the 1-worker runs (in-process), i.e. trials/min if nothing but physics cost time.
 
     source scripts/env.sh && flock /tmp/affordance_cpu.lock \
         python scripts/benchmark_exploration.py [--runs 3] [--phase1-trials 20] [--phase2-trials 12]
@@ -17,6 +16,7 @@ time.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import statistics
 import sys
@@ -68,13 +68,10 @@ def find_grasp(primitives_file: str | None, datasets: list[Path], tmp: Path):
         return select_primitive(discover_primitives(executions), GRASP_SIGNATURE)
 
 
-def physics_floor(grasp, trials: int) -> dict:
-    """What physics alone costs a Phase II trial: `trials` trials (seed 0) in this process
-    with pybullet.stepSimulation timed, i.e. trials/min if planning, tactile, reflex,
-    rendering, perception and world setup were free."""
+@contextlib.contextmanager
+def timed_physics():
+    """Times every pybullet.stepSimulation in this process: yields [seconds, steps]."""
     import pybullet
-
-    from affordance_ros.core.phase2 import Phase2Config, phase2_trials, run_phase2_trial
 
     step = pybullet.stepSimulation
     spent = [0.0, 0]
@@ -86,40 +83,41 @@ def physics_floor(grasp, trials: int) -> dict:
         spent[1] += 1
         return out
 
-    cfg = Phase2Config(seed=0)
     pybullet.stepSimulation = timed_step  # SimCell looks it up on the module at every step
     try:
-        t0 = time.perf_counter()
-        for trial in phase2_trials(cfg)[:trials]:
-            run_phase2_trial(trial, grasp, cfg)
-        wall = time.perf_counter() - t0
+        yield spent
     finally:
         pybullet.stepSimulation = step
-    physics = spent[0] / trials
-    return {"trials": trials, "steps_per_trial": spent[1] / trials,
-            "physics_s_per_trial": physics, "wall_s_per_trial": wall / trials,
-            "physics_share": spent[0] / wall, "floor_trials_per_min_1_worker": 60.0 / physics}
 
 
 def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path
-                ) -> tuple[dict, list[float]]:
+                ) -> tuple[dict, dict | None]:
+    """trials/min per worker count, and the physics floor: the stepSimulation time of the
+    1-worker runs (in this process), i.e. trials/min if planning, tactile, reflex, rendering,
+    perception and world setup were free (None without a 1-worker run)."""
     from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch
 
     rates = {w: [] for w in workers}
-    sim_times = []
+    physics, steps, wall, executed = 0.0, 0, 0.0, 0
     for k in range(runs):
         cfg = Phase2Config(seed=k)
         for w in workers:
-            res = run_phase2_batch(cfg, grasp, tmp / f"p2_seed{k}_w{w}.jsonl", workers=w,
-                                   limit=trials)
+            with timed_physics() as spent:
+                res = run_phase2_batch(cfg, grasp, tmp / f"p2_seed{k}_w{w}.jsonl",
+                                       workers=w, limit=trials)
             rates[w].append(res.trials_per_minute)
-            with open(res.dataset) as f:  # header line, then one record per trial
-                sim_times += [r["sim_time"] for r in map(json.loads, list(f)[1:])
-                              if "sim_time" in r]
+            if w == 1:
+                physics, steps = physics + spent[0], steps + spent[1]
+                wall, executed = wall + res.wall_time, executed + res.executed
             print(f"  Phase II run {k + 1}, {w} worker(s): {res.executed} trials "
                   f"({res.planning_failures} unplannable) in {res.wall_time:.1f} s = "
                   f"{res.trials_per_minute:.0f}/min", flush=True)
-    return rates, sim_times
+    if not executed or physics <= 0:
+        return rates, None
+    return rates, {"trials": executed, "steps_per_trial": steps / executed,
+                   "physics_s_per_trial": physics / executed,
+                   "wall_s_per_trial": wall / executed, "physics_share": physics / wall,
+                   "floor_trials_per_min_1_worker": 60.0 * executed / physics}
 
 
 def main() -> int:
@@ -151,22 +149,23 @@ def main() -> int:
             else:
                 print(f"Phase II batch: {args.phase2_trials} grasp trials per run "
                       f"(grasp {grasp.name}, V {grasp.parent_speed_median:.3f} m/s)")
-                p2, sim_times = phase2_runs(grasp, args.phase2_trials, args.runs,
-                                            args.workers, tmp)
+                p2, floor = phase2_runs(grasp, args.phase2_trials, args.runs,
+                                        args.workers, tmp)
                 for w, r in p2.items():
                     figures["phase2"][str(w)] = r
                     print(f"Phase II: {w} worker(s): median {statistics.median(r):.0f} "
                           f"trials/min = {2800 / statistics.median(r):.1f} min for the "
                           f"paper's 2800")
-                floor = physics_floor(grasp, args.phase2_trials)
-                figures["phase2_physics_floor"] = floor
-                rate = floor["floor_trials_per_min_1_worker"]
-                print(f"Phase II physics floor: {floor['steps_per_trial']:.0f} physics steps "
-                      f"a trial (median sim time {statistics.median(sim_times):.2f} s) take "
-                      f"{floor['physics_s_per_trial']:.2f} s of its "
-                      f"{floor['wall_s_per_trial']:.2f} s ({floor['physics_share']:.0%}): at "
-                      f"most {rate:.0f} trials/min a worker if nothing but physics cost time "
-                      f"= {2800 / (2 * rate):.1f} min for 2800 with 2 ideal workers")
+                if floor is not None:
+                    figures["phase2_physics_floor"] = floor
+                    rate = floor["floor_trials_per_min_1_worker"]
+                    print(f"Phase II physics floor (1-worker runs): "
+                          f"{floor['steps_per_trial']:.0f} physics steps a trial take "
+                          f"{floor['physics_s_per_trial']:.2f} s of its "
+                          f"{floor['wall_s_per_trial']:.2f} s ({floor['physics_share']:.0%}): "
+                          f"at most {rate:.0f} trials/min a worker if nothing but physics "
+                          f"cost time = {2800 / (2 * rate):.1f} min for 2800 with 2 ideal "
+                          f"workers")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
     return 0
