@@ -142,7 +142,11 @@ class Explorer(Node):
                                  stream_qos(10))
         self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
                                  latched_qos())
-        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, stream_qos(100))
+        # C of f0 / f_after (Phase II and checks): only the newest value is used, so a short
+        # queue; a Phase I run does without the 240 Hz stream (CPU the real-time graph needs).
+        if self.run_mode.replace(" ", "") != "phase1":
+            self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch,
+                                     stream_qos(2))
         self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
                                  self.on_primitives, latched_qos())
         self._placed = False

@@ -77,6 +77,7 @@ class Execution:
         self.handle = handle
         self.phase = None
         self.last_touch = TouchState.OFF
+        self.sent_targets = None  # the hand setpoints last published
         self.done = Future()  # resolved with the action result by MotionController.finish
 
     def rel(self, t: float) -> float:
@@ -95,6 +96,10 @@ class MotionController(Node):
         self.start_lead = float(p("start_lead", 0.1).value)  # [s] trajectory stamp - now
         # A hand this closed at the start of a towards-self primitive holds something.
         self.holding_closure = float(p("holding_closure", 0.2).value)
+        # Control inputs keep only the newest few samples: a controller that falls behind (a
+        # loaded machine) then acts on fresh touch and joints instead of working through a
+        # backlog. Deep queues here delayed the reflex by 0.3-1 s and lost slow grasps.
+        input_depth = int(p("input_qos_depth", 5).value)
         primitives_file = p("primitives_file", "").value
         self.kinematics = (ArmKinematics(urdf_file) if urdf_file
                            else ArmKinematics.from_sim_config(SimCellConfig()))
@@ -124,8 +129,9 @@ class MotionController(Node):
         self.state_pub = self.create_publisher(HandState, "/hand/state", qos)
         self.event_pub = self.create_publisher(BehaviorEvent, "/behaviors/events",
                                                stream_qos(100))
-        self.create_subscription(JointState, "/joint_states", self.on_joint_states, qos)
-        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, qos)
+        inputs = stream_qos(max(1, input_depth))
+        self.create_subscription(JointState, "/joint_states", self.on_joint_states, inputs)
+        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, inputs)
         self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
                                  self.on_primitives, latched_qos())
         self.action_server = ActionServer(
@@ -190,7 +196,11 @@ class MotionController(Node):
                 ex.plan = ex.plan.stopped_at(t_stop, self.config.touch_stop_hold,
                                              self.config.touch_stop_decel,
                                              self.config.trajectory_point_rate)
-        self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
+        # Setpoints go out when they change (the hand holds its last target): an open or
+        # settled hand costs the graph nothing, which a loaded 2-core machine needs.
+        if not np.array_equal(targets, ex.sent_targets):
+            ex.sent_targets = targets
+            self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in targets]))
         if stop:  # from now on: slowing down along the same path, then holding
             self.traj_pub.publish(self.trajectory_msg(ex.plan, ex.start + t_stop, t_stop))
             self.get_logger().info(f"execution {ex.id}: touch {TouchState(msg.touch_state).name}"
@@ -310,7 +320,8 @@ class MotionController(Node):
         ex = Execution(execution_id, plan, reflex, start, handle, params)
         with self.lock:
             self.execution = ex
-        self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in reflex.targets]))
+        ex.sent_targets = reflex.targets
+        self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in ex.sent_targets]))
         self.traj_pub.publish(self.trajectory_msg(plan, start))
         self.publish_event(ex, BehaviorEvent.STARTED, plan.summary())
         self.get_logger().info(f"execution {execution_id}: {plan.summary()}")

@@ -9,11 +9,14 @@ import pytest
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
 
 SIM_TIME = {"use_sim_time": True}
-# Seed 7, 10 open + 3 clenched: 4 slow and 6 fast open swings, reflex disabled in 4 of them.
-# No V falls in 0.18-0.28 m/s, where grasp vs. hit is a race that one physics step of timing
-# difference between the two modes can flip (the threshold itself is measured by
-# scripts/measure_grasp_threshold.py).
-PHASE1 = {"seed": 7, "open_trials": 10, "clenched_trials": 3}
+# Seed 551, 12 open + 3 clenched: 6 slow open swings (V <= 0.14 m/s, reflex on) that grasp
+# and carry, 5 fast ones (V >= 0.6) that hit, and two at V ~0.37 where grasp vs. hit is a race
+# that one physics step of timing difference between the two modes can flip. So grasp (7 in
+# the batch), carry (6) and hit (5) all clear the noise filter (min_group_count 3) with a margin
+# of 2 or more executions in either mode: with 3-execution groups, one raced trial lost the
+# graph its carry (scripts/measure_grasp_threshold.py measures the race).
+PHASE1 = {"seed": 551, "open_trials": 12, "clenched_trials": 3}
+N_TRIALS = PHASE1["open_trials"] + PHASE1["clenched_trials"]
 
 
 def signatures(primitives):
@@ -59,20 +62,20 @@ def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, sh
                                   **{f"phase1.{k}": v for k, v in PHASE1.items()}})
     explorer.wait(timeout=400.0)
     out = explorer.output()
-    assert "[Phase I 13/13]" in out and "Phase I done" in out, out[-3000:]
+    assert f"[Phase I {N_TRIALS}/{N_TRIALS}]" in out and "Phase I done" in out, out[-3000:]
 
     # primitive_discovery stored every execution, published and wrote the primitives
     probe.wait_until(lambda: len(published) >= 1, 20.0, "/behaviors/primitives")
     graph = [primitive_from_msg(m) for m in published[-1].primitives]
     stored = load_phase1_dataset(tmp_path / "graph" / "executions.jsonl")
-    assert len(stored.records) == 13, discovery.output()[-3000:]
+    assert len(stored.records) == N_TRIALS, discovery.output()[-3000:]
     assert signatures(load_primitives(tmp_path / "graph" / "primitives.json")) == \
         signatures(graph)
     assert (tmp_path / "graph" / "table_i.md").read_text().count("| grasp |") == 1
     assert (tmp_path / "graph" / "figure5_open.png").stat().st_size > 10_000
     trials = [json.loads(line) for line in
               (tmp_path / "explorer" / "phase1_trials.jsonl").read_text().splitlines()[1:]]
-    assert len(trials) == 13 and all(t["success"] for t in trials)
+    assert len(trials) == N_TRIALS and all(t["success"] for t in trials)
 
     # same trials, same primitive signatures as the batch mode. The two modes' physics differ
     # by DDS timing (a reflex sample later, a trajectory start a step off), so a group right
