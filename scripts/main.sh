@@ -2,8 +2,8 @@
 # The main job: the whole developmental pipeline in simulation, through the node graph
 # (affordance_ros/tools/pipeline.py): Phase I -> primitives -> Phase II -> effect categories ->
 # predictor -> live /predict_effect checks -> report, the session recorded to MCAP.
-#   scripts/main.sh            default preset, about 15 minutes, output/default/
-#   scripts/main.sh --quick    about 6 minutes, output/quick/
+#   scripts/main.sh            default preset, about 20 minutes, output/default/
+#   scripts/main.sh --quick    about 12 minutes, output/quick/
 #   scripts/main.sh --paper    the paper's sizes (mostly batch mode), about an hour
 # Runs scripts/setup.sh first (quick when already done). Other arguments go to the pipeline.
 set -uo pipefail

@@ -12,12 +12,13 @@ recording the session to MCAP from start to end):
    workers, same core, same trial seeds) for the size of the learning set, then the next ones
    through the graph (`explorer` run=phase2: perceive with range_features, grasp, home,
    perceive, publish /relation_instances) into the same dataset; `affordance_learner` learns
-   from it (~/train: Algorithm 2 + the effect predictor; <out>/phase2 reports and model.npz).
+   from it (~/train, with the simulation paused: Algorithm 2 + the effect predictor;
+   <out>/phase2 reports and model.npz).
 3. Live checks: new objects, /predict_effect, execute the grasp, compare categories.
 4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
 
 Presets (graph trials take real time: ~9 Phase I executions/min, ~6 Phase II trials/min):
-quick (~6 min), default (~15 min), paper (the paper's sizes: Phase I 300+100 and Phase II
+quick (~12 min here), default (~20 min), paper (the paper's sizes: Phase I 300+100 and Phase II
 2000/400/400 in batch mode, a few graph trials of each; about an hour).
 """
 
@@ -35,8 +36,10 @@ PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
     # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
     # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,
-    # V 0.09 m/s, that 13 graph executions of seed 0 give; 350 left one)
-    "quick": dict(p1_graph=(10, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
+    # V 0.09 m/s, that seed 0's graph executions give; 350 left one. 17 open swings hold 4
+    # clean slow grasps: with 10 the grasp group had 2 plus a raced V 0.31 swing, and the
+    # noise filter (3 executions) dropped it whenever that swing hit instead)
+    "quick": dict(p1_graph=(17, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
                   p2_graph=2, checks=2),
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
                     p2_graph=10, checks=3),
@@ -154,11 +157,20 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
             explorer_p2 = {"output_dir": str(dirs["explorer"]), "trial_limit": n_p2,
                            "phase2.preset": p["p2_preset"], "phase2.seed": seed,
                            "check.count": p["checks"]}
-            with Stage("Phase II through the graph", timings):  # + the learner's ~/train
-                explorer = launch("explorer", {"run": "phase2", **explorer_p2})
+            with Stage("Phase II through the graph", timings):
+                explorer = launch("explorer", {"run": "phase2", "train_after_phase2": False,
+                                               **explorer_p2})
                 explorer.wait(timeout=7200)
                 _explorer_ok(dirs["explorer"])
                 timings["phase2_graph_trials"] = p["p2_graph"]
+            with Stage("learning (affordance_learner ~/train)", timings):
+                # Algorithm 2 + the predictor search need both cores: with the simulation
+                # running beside it (240 Hz streams) the same learning took 48-69 s, not 9-25.
+                pause(domain, True)
+                try:
+                    train(domain)
+                finally:
+                    pause(domain, False)
             with Stage("live predict_effect checks", timings):
                 explorer = launch("explorer", {"run": "check", **explorer_p2})
                 explorer.wait(timeout=3600)
@@ -193,6 +205,20 @@ def pause(domain: int, on: bool) -> None:
         if not res.success:
             raise RuntimeError(f"sim_bridge pause failed: {res.message}")
         log(f"sim_bridge: {res.message}")
+
+
+def train(domain: int) -> None:
+    """affordance_learner ~/train (std_srvs/Trigger) on the collected relation instances."""
+    from std_srvs.srv import Trigger
+
+    from affordance_ros.tools.graph import GraphProbe
+
+    with GraphProbe(domain, name="pipeline") as probe:
+        client = probe.node.create_client(Trigger, "/affordance_learner/train")
+        res = probe.call(client, Trigger.Request(), timeout=3600.0)
+        if not res.success:
+            raise RuntimeError(f"learning failed: {res.message}")
+        log(f"affordance_learner: {res.message}")
 
 
 def _progress(iterable, total):

@@ -26,7 +26,7 @@ def test_quick_pipeline_end_to_end(tmp_path):
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log[-6000:]
 
-    # Phase I (13 executions in the quick preset): the grasp Phase II needs and the hit
+    # Phase I (20 executions in the quick preset): the grasp Phase II needs and the hit
     prims = load_primitives(out / "phase1" / "primitives.json")
     assert {"grasp", "hit"} <= {p.label for p in prims}, prims
     assert len(prims) >= 6
