@@ -57,7 +57,10 @@ def test_full_report(outputs, tmp_path):
     checks = [{"object": "box 0.10x0.12x0.20 m", "predicted": "grasped", "outcome": "grasped",
                "match": True, "p(predicted)": 0.91},
               {"object": "sphere 0.30 m", "predicted": "pushed", "outcome": "disappeared",
-               "match": False}]
+               "match": False, "outcome categorised": True},
+              {"object": "box 0.30x0.30x0.30 m", "predicted": "pushed",
+               "outcome": "the effect falls in a combination discarded as unpredictable",
+               "match": False, "outcome categorised": False}]
     rep = write_report(tmp_path / "report", phase1_dir=outputs["phase1"],
                        phase2_dir=outputs["phase2"], scene_png=outputs["scene"],
                        config={"preset": "quick", "phase2": {"boxes": 10, "seed": 0}},
@@ -81,8 +84,9 @@ def test_full_report(outputs, tmp_path):
     assert rep.headline["accuracy"] == pytest.approx(
         outputs["learned"].computed.test_balanced_accuracy, abs=5e-4)
     assert rep.headline["categories"] == len(outputs["learned"].clustering.categories_)
-    assert rep.headline["predict_checks"] == "1/2"
-    assert "**1 of 2** predictions" in md
+    assert rep.headline["predict_checks"] == "1/3"
+    assert "**1 of 3** predictions" in md
+    assert "1 of the 3 outcomes fell in a combination" in md and "(1 of 2 categorised" in md
     grasp = [p for p in primitives if p.label == "grasp"]
     assert ("| grasp | open | off->on |" in md) and (
         ("found" if grasp else "**missing**") in md.split("| grasp | open | off->on |")[1]

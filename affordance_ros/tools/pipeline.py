@@ -255,6 +255,9 @@ def _checks(path: Path) -> list[dict]:
                     "predicted": c["predicted"]["label"],
                     "outcome": c["observed"]["label"] or c["observed"]["message"],
                     "match": c["match"],
+                    # False: the outcome fell in a combination discarded as unpredictable, so
+                    # no prediction could have matched it
+                    "outcome categorised": c["observed"]["id"] >= 0,
                     "p(predicted)": round(max(c["predicted"]["probabilities"] or [0]), 2)})
     return out
 

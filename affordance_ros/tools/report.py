@@ -435,8 +435,13 @@ def _section_predict(doc: Doc, checks: list[dict] | None, rep: Report) -> None:
              for k in first + extra] for c in checks]
     ok = sum(1 for c in checks if c.get("match"))
     rep.headline["predict_checks"] = f"{ok}/{len(checks)}"
+    uncategorised = sum(1 for c in checks if c.get("outcome categorised") is False)
     doc.para(f"**{ok} of {len(checks)}** predictions for new objects matched the category of "
-             f"the executed grasp's outcome.")
+             f"the executed grasp's outcome."
+             + (f" {uncategorised} of the {len(checks)} outcomes fell in a combination of "
+                f"channel categories discarded as unpredictable, which no prediction can "
+                f"match ({ok} of {len(checks) - uncategorised} categorised outcomes matched)."
+                if uncategorised else ""))
     doc.table(["object", "predicted category", "executed outcome category", "match", *extra],
               rows)
 
