@@ -89,6 +89,8 @@ class Explorer(Node):
         super().__init__("explorer")
         p = self.declare_parameter
         self.run_mode = p("run", "phase1").value  # phase1 | phase2 | all | idle
+        self.stages = (["phase1", "phase2", "check"] if self.run_mode == "all"
+                       else [m.strip() for m in self.run_mode.split(",")])
         self.operator_mode = bool(p("operator_mode", False).value)
         self.phase1 = declare_config(self, Phase1Config, prefix="phase1.")
         preset = p("phase2.preset", "").value  # quick | default | paper: sets the counts
@@ -144,7 +146,7 @@ class Explorer(Node):
                                  latched_qos())
         # C of f0 / f_after (Phase II and checks): only the newest value is used, so a short
         # queue; a Phase I run does without the 240 Hz stream (CPU the real-time graph needs).
-        if self.run_mode.replace(" ", "") != "phase1":
+        if self.stages != ["phase1"]:
             self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch,
                                      stream_qos(2))
         self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
@@ -210,8 +212,7 @@ class Explorer(Node):
 
     async def explore(self):
         try:
-            stages = (["phase1", "phase2", "check"] if self.run_mode == "all"
-                      else [m.strip() for m in self.run_mode.split(",")])
+            stages = self.stages
             unknown = [m for m in stages if m not in ("phase1", "phase2", "check")]
             if unknown:
                 raise ExplorerError(f"unknown run stage(s) {unknown} (phase1, phase2, check, "

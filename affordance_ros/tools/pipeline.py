@@ -193,32 +193,31 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
     return 0
 
 
-def pause(domain: int, on: bool) -> None:
-    """sim_bridge ~/pause (std_srvs/SetBool), from a short-lived probe node."""
-    from std_srvs.srv import SetBool
-
+def call_service(domain: int, srv_type, name: str, request, timeout: float):
+    """One service call from a short-lived probe node; a failed response raises."""
     from affordance_ros.tools.graph import GraphProbe
 
     with GraphProbe(domain, name="pipeline") as probe:
-        client = probe.node.create_client(SetBool, "/sim_bridge/pause")
-        res = probe.call(client, SetBool.Request(data=on), timeout=20.0)
-        if not res.success:
-            raise RuntimeError(f"sim_bridge pause failed: {res.message}")
-        log(f"sim_bridge: {res.message}")
+        res = probe.call(probe.node.create_client(srv_type, name), request, timeout=timeout)
+    if not res.success:
+        raise RuntimeError(f"{name} failed: {res.message}")
+    return res
+
+
+def pause(domain: int, on: bool) -> None:
+    """sim_bridge ~/pause (std_srvs/SetBool)."""
+    from std_srvs.srv import SetBool
+
+    res = call_service(domain, SetBool, "/sim_bridge/pause", SetBool.Request(data=on), 20.0)
+    log(f"sim_bridge: {res.message}")
 
 
 def train(domain: int) -> None:
     """affordance_learner ~/train (std_srvs/Trigger) on the collected relation instances."""
     from std_srvs.srv import Trigger
 
-    from affordance_ros.tools.graph import GraphProbe
-
-    with GraphProbe(domain, name="pipeline") as probe:
-        client = probe.node.create_client(Trigger, "/affordance_learner/train")
-        res = probe.call(client, Trigger.Request(), timeout=3600.0)
-        if not res.success:
-            raise RuntimeError(f"learning failed: {res.message}")
-        log(f"affordance_learner: {res.message}")
+    res = call_service(domain, Trigger, "/affordance_learner/train", Trigger.Request(), 3600.0)
+    log(f"affordance_learner: {res.message}")
 
 
 def _progress(iterable, total):
