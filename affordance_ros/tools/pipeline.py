@@ -193,22 +193,35 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
     return 0
 
 
-def call_service(domain: int, srv_type, name: str, request, timeout: float):
-    """One service call from a short-lived probe node; a failed response raises."""
+def call_service(domain: int, srv_type, name: str, request, timeout: float,
+                 attempts: int = 1):
+    """One service call from a short-lived probe node; a failed response raises. A response
+    can be lost when the server has not yet discovered a new client's response reader
+    ("failed to send response (timeout)", seen once on sim_bridge ~/pause under load):
+    idempotent calls pass attempts > 1 and ask again on the then-matched client."""
     from affordance_ros.tools.graph import GraphProbe
 
     with GraphProbe(domain, name="pipeline") as probe:
-        res = probe.call(probe.node.create_client(srv_type, name), request, timeout=timeout)
+        client = probe.node.create_client(srv_type, name)
+        for attempt in range(1, attempts + 1):
+            try:
+                res = probe.call(client, request, timeout=timeout)
+                break
+            except TimeoutError:
+                if attempt == attempts:
+                    raise
+                log(f"{name}: no response within {timeout:.0f} s; asking again")
     if not res.success:
         raise RuntimeError(f"{name} failed: {res.message}")
     return res
 
 
 def pause(domain: int, on: bool) -> None:
-    """sim_bridge ~/pause (std_srvs/SetBool)."""
+    """sim_bridge ~/pause (std_srvs/SetBool; idempotent, so asked up to 3 times)."""
     from std_srvs.srv import SetBool
 
-    res = call_service(domain, SetBool, "/sim_bridge/pause", SetBool.Request(data=on), 20.0)
+    res = call_service(domain, SetBool, "/sim_bridge/pause", SetBool.Request(data=on), 10.0,
+                       attempts=3)
     log(f"sim_bridge: {res.message}")
 
 
