@@ -83,7 +83,8 @@ class AffordanceLearner(Node):
                                                     latched_qos())
         self.create_subscription(ObjectArray, "/perception/objects", self.on_objects,
                                  stream_qos(10))
-        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, stream_qos(100))
+        # only the newest convolved touch is used (f0 of the object in view)
+        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, stream_qos(2))
         self.create_subscription(RelationInstance, "/relation_instances", self.on_relation,
                                  stream_qos(100))
         self.create_service(PredictEffect, "/predict_effect", self.on_predict)

@@ -4,6 +4,7 @@ conversions, QoS profiles, and a standard main()."""
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -70,6 +71,17 @@ def declare_config(node, config_cls, prefix: str = ""):
     return config_cls(**values)
 
 
+def _shut_down_within(seconds: float) -> bool:
+    """True once the default context is shut down (rclpy's signal handler does it from its
+    own thread, so a moment after the signal), False if it is still up after `seconds`."""
+    end = time.monotonic() + seconds
+    while rclpy.ok():
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     """rclpy.init -> spin -> clean shutdown on Ctrl-C / SIGTERM, as ros2/examples nodes do.
 
@@ -84,8 +96,12 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     except RuntimeError:
         # SIGINT shuts the context down under a spinning executor; rclpy then sometimes
         # raises RCLError ("the given context is not valid") from the wait set instead of
-        # ExternalShutdownException. That is a clean shutdown too; anything else is not.
-        if rclpy.ok():
+        # ExternalShutdownException. A SIGINT that lands while rclpy converts a taken message
+        # to Python turns the KeyboardInterrupt into pybind11's "Unable to convert call
+        # argument '0' to Python object" before rclpy's signal thread has shut the context
+        # down (seen once at teardown in CI on motion_controller's 240 Hz /joint_states).
+        # Both are a clean shutdown; anything that leaves the context up is not.
+        if not _shut_down_within(1.0):
             raise
     finally:
         if node is not None:

@@ -174,14 +174,28 @@ class Explorer(Node):
             await self.sleep(0.02)
         return future.result()
 
-    async def call(self, client, request, what: str, timeout: float | None = None):
+    async def call(self, client, request, what: str, timeout: float | None = None,
+                   attempts: int = 1):
+        """Call `client`; idempotent calls pass attempts > 1 and ask again after `timeout`,
+        because rmw_fastrtps drops a response when the server has not yet matched a new
+        client's response reader (see GraphProbe.call)."""
         timeout = self.service_timeout if timeout is None else timeout
         deadline = time.monotonic() + self.service_timeout
         while not client.service_is_ready():
             if time.monotonic() > deadline:
                 raise ExplorerError(f"service {client.srv_name} ({what}) not available")
             await self.sleep(0.1)
-        return await self.wait_future(client.call_async(request), timeout, what)
+        for attempt in range(1, attempts + 1):
+            future = client.call_async(request)
+            try:
+                return await self.wait_future(future, timeout, what)
+            except ExplorerError:
+                client.remove_pending_request(future)
+                if attempt == attempts:
+                    raise
+                self.get_logger().warning(
+                    f"{client.srv_name} ({what}): no answer within {timeout:.0f} s; "
+                    f"asking again ({attempt + 1}/{attempts})")
 
     def on_objects(self, msg: ObjectArray) -> None:
         self.objects_msgs.append(msg)
@@ -253,7 +267,8 @@ class Explorer(Node):
             while not self._placed:
                 await self.sleep(0.1)
             return
-        res = await self.call(self.reset_client, Trigger.Request(), "reset the cell")
+        res = await self.call(self.reset_client, Trigger.Request(), "reset the cell",
+                              attempts=3)
         if not res.success:
             raise ExplorerError(f"cell reset failed: {res.message}")
         if shape is None:  # Phase I: the small object, with its placement jitter
@@ -270,7 +285,7 @@ class Explorer(Node):
         req.pose.position.y = float(self.object_spot[1] + dy)
         o = req.pose.orientation
         o.x, o.y, o.z, o.w = (float(v) for v in orientation)
-        res = await self.call(self.spawn_client, req, "spawn the trial object")
+        res = await self.call(self.spawn_client, req, "spawn the trial object", attempts=3)
         if not res.success:
             raise ExplorerError(f"spawning the trial object failed: {res.message}")
         await self.sleep(self.settle_time)
@@ -310,7 +325,8 @@ class Explorer(Node):
         try:
             for k, spec in enumerate(todo, start=1):
                 await self.place_object(spec)
-                await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
+                await self.call(self.touch_reset_client, Trigger.Request(), "reset touch",
+                                attempts=3)
                 goal = ExecuteBehavior.Goal(
                     behavior="swing_hand", parameters=[spec.speed, spec.alpha],
                     hand_clenched=spec.hand_state == "clenched",
@@ -375,7 +391,8 @@ class Explorer(Node):
         stable."""
         truth = await self.place_object(trial, trial.shape, trial.dimensions,
                                         trial.orientation)
-        await self.call(self.touch_reset_client, Trigger.Request(), "reset touch")
+        await self.call(self.touch_reset_client, Trigger.Request(), "reset touch",
+                        attempts=3)
         obj0, world0 = nearest_object(await self.perceive(self.frames_after_settle),
                                       self.camera_pose, self.object_spot)
         f0 = entity_vector(self.convolved_touch, object_features(obj0))
@@ -430,7 +447,8 @@ class Explorer(Node):
                     req = PredictEffect.Request(behavior=grasp.name,
                                                 parameters=[float(trial.alpha)],
                                                 features=[float(v) for v in f0])
-                    pred["res"] = await self.call(self.predict_client, req, "predict_effect")
+                    pred["res"] = await self.call(self.predict_client, req, "predict_effect",
+                                                  attempts=3)
 
                 _, f0, f_after, result, _, _ = await self.grasp_trial(
                     trial, grasp, 300001 + trial.index, predict)
@@ -438,7 +456,8 @@ class Explorer(Node):
                 if not p.success:
                     raise ExplorerError(f"/predict_effect failed: {p.message}")
                 obs = await self.call(self.categorize_client, CategorizeEffect.Request(
-                    behavior=grasp.name, effect=(f_after - f0).tolist()), "categorize effect")
+                    behavior=grasp.name, effect=(f_after - f0).tolist()), "categorize effect",
+                    attempts=3)
                 match = obs.success and obs.category_id == p.category_id
                 matches += int(match)
                 log.append({"trial": trial.index, "shape": trial.shape,

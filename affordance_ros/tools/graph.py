@@ -232,11 +232,27 @@ class GraphProbe:
     def wait_for_service(self, client, timeout: float = 10.0) -> None:
         self.wait_until(client.service_is_ready, timeout, f"service {client.srv_name}")
 
-    def call(self, client, request, timeout: float = 10.0):
+    def call(self, client, request, timeout: float = 10.0, attempts: int = 1,
+             log: Callable[[str], None] | None = None):
+        """Call and wait up to `timeout` for the response; an idempotent call may ask again
+        (`attempts` > 1) on the same client.
+
+        Why: rmw_fastrtps drops a response when the server has not yet matched the client's
+        response reader 100 ms after the request ("failed to send response (timeout): client
+        will not receive response"); a new client on a loaded machine can hit that although
+        service_is_ready() is already true on the client's side."""
         self.wait_for_service(client, timeout)
-        future = client.call_async(request)
-        self.wait_until(future.done, timeout, f"response from {client.srv_name}")
-        return future.result()
+        for attempt in range(1, attempts + 1):
+            future = client.call_async(request)
+            try:
+                self.wait_until(future.done, timeout, f"response from {client.srv_name}")
+                return future.result()
+            except TimeoutError:
+                client.remove_pending_request(future)
+                if attempt == attempts:
+                    raise
+                if log is not None:
+                    log(f"{client.srv_name}: no response within {timeout:.0f} s; asking again")
 
     def collect(self, msg_type, topic: str, qos=100) -> list:
         """Subscribe and append every message to the returned list (filled while spinning)."""

@@ -195,22 +195,14 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
 
 def call_service(domain: int, srv_type, name: str, request, timeout: float,
                  attempts: int = 1):
-    """One service call from a short-lived probe node; a failed response raises. A response
-    can be lost when the server has not yet discovered a new client's response reader
-    ("failed to send response (timeout)", seen once on sim_bridge ~/pause under load):
-    idempotent calls pass attempts > 1 and ask again on the then-matched client."""
+    """One service call from a short-lived probe node; a failed response raises. Idempotent
+    calls pass attempts > 1: a new client's first response can be lost to discovery (see
+    GraphProbe.call; seen once on sim_bridge ~/pause under load)."""
     from affordance_ros.tools.graph import GraphProbe
 
     with GraphProbe(domain, name="pipeline") as probe:
         client = probe.node.create_client(srv_type, name)
-        for attempt in range(1, attempts + 1):
-            try:
-                res = probe.call(client, request, timeout=timeout)
-                break
-            except TimeoutError:
-                if attempt == attempts:
-                    raise
-                log(f"{name}: no response within {timeout:.0f} s; asking again")
+        res = probe.call(client, request, timeout=timeout, attempts=attempts, log=log)
     if not res.success:
         raise RuntimeError(f"{name} failed: {res.message}")
     return res

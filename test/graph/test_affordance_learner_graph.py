@@ -57,7 +57,7 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
     train = probe.node.create_client(Trigger, "/affordance_learner/train")
     categories = probe.collect(EffectCategoryArray, "/effect_categories", latched_qos())
 
-    res = probe.call(predict, request(features=ds.features_before[0]), timeout=15.0)
+    res = probe.call(predict, request(features=ds.features_before[0]), timeout=15.0, attempts=3)
     assert not res.success and res.category_id == -1
     assert res.message.startswith("no model loaded")
 
@@ -73,7 +73,7 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
     # explicit features: the service answers what the saved model says
     for i in range(5):
         res = probe.call(predict, request(features=ds.features_before[i],
-                                          parameters=ds.alpha[i]))
+                                          parameters=ds.alpha[i]), attempts=3)
         want = model.predict(ds.features_before[i], ds.alpha[i])
         assert res.success, res.message
         assert res.category_id == want.category_id and res.category_label == want.label
@@ -91,7 +91,7 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
         (request(), "no object in view: no /perception/objects message received"),
     ]
     for req, text in bad:
-        res = probe.call(predict, req)
+        res = probe.call(predict, req, attempts=3)
         assert not res.success and text in res.message, res.message
         assert res.category_id == -1
 
@@ -101,18 +101,20 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
     probe.wait_for_subscribers(objects_pub)
     probe.wait_for_subscribers(touch_pub)
     objects_pub.publish(ObjectArray())
-    probe.wait_until(lambda: "holds no object" in probe.call(predict, request()).message, 10.0,
+    probe.wait_until(lambda: "holds no object" in probe.call(predict, request(),
+                                                             attempts=3).message, 10.0,
                      "the empty ObjectArray to arrive")
     f0 = ds.features_before[3].copy()
     f0[0] = 0.0
     objects_pub.publish(ObjectArray(objects=[ObjectFeatures(visibility=1.0,
                                                             features=list(f0[1:]))]))
     touch_pub.publish(TouchSignal(convolved=0.0))
-    probe.wait_until(lambda: probe.call(predict, request(parameters=ds.alpha[3])).success, 10.0,
+    probe.wait_until(lambda: probe.call(predict, request(parameters=ds.alpha[3]),
+                                        attempts=3).success, 10.0,
                      "a prediction from /perception/objects")
-    res = probe.call(predict, request(parameters=ds.alpha[3]))
+    res = probe.call(predict, request(parameters=ds.alpha[3]), attempts=3)
     assert res.category_id == model.predict(f0, ds.alpha[3]).category_id
-    res = probe.call(predict, request(index=2))
+    res = probe.call(predict, request(index=2), attempts=3)
     assert not res.success and "object_index 2 out of range: 1 object(s) in view" in res.message
 
     # relation instances are appended to the log
@@ -151,7 +153,7 @@ def test_loads_model_file_and_survives_a_corrupt_one(launch, probe, dataset, tmp
     bad.write_bytes(good.read_bytes()[:1000])
     broken = launch("affordance_learner", parameters={"model_path": str(bad)}, name="broken")
     client = probe.node.create_client(PredictEffect, "/predict_effect")
-    res = probe.call(client, request(features=ds.features_before[0]), timeout=15.0)
+    res = probe.call(client, request(features=ds.features_before[0]), timeout=15.0, attempts=3)
     assert not res.success and res.message.startswith("no model loaded")
     assert "is not a readable .npz model file" in broken.output()
     broken.stop()
@@ -159,7 +161,7 @@ def test_loads_model_file_and_survives_a_corrupt_one(launch, probe, dataset, tmp
     node = launch("affordance_learner", parameters={"model_path": str(good)})
     probe.wait_until(lambda: "loaded" in node.output(), 10.0, "model loaded")
     res = probe.call(client, request(features=ds.features_before[5], parameters=ds.alpha[5]),
-                     timeout=15.0)
+                     timeout=15.0, attempts=3)
     assert res.success
     assert res.category_id == result.model.predict(ds.features_before[5], ds.alpha[5]).category_id
     node.assert_alive()

@@ -59,7 +59,7 @@ def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir)
     res, feedback, _ = send_goal(probe, client, ExecuteBehavior.Goal(
         behavior="swing_hand", parameters=[0.1, 0.0]), timeout=90.0)
     assert res.success, res.summary
-    (state,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    (state,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     assert state.status == "in_hand", (res.summary, state)
     assert res.final_touch_state == 1  # ON
     assert "reflex triggered" in res.summary

@@ -101,7 +101,7 @@ def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, sh
     spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")
     truth = probe.node.create_client(GetObjectGroundTruth, "/sim_bridge/object_ground_truth")
     client = ActionClient(probe.node, ExecuteBehavior, "/motion_controller/execute_behavior")
-    assert probe.call(reset, Trigger.Request(), timeout=20.0).success
+    assert probe.call(reset, Trigger.Request(), timeout=20.0, attempts=3).success
     assert probe.call(spawn, SpawnObject.Request(shape="box", dimensions=[0.05, 0.05, 0.07],
                                                  mass=0.2), timeout=20.0).success
     probe.wait_until(client.server_is_ready, 20.0, "execute_behavior server")
@@ -115,9 +115,9 @@ def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, sh
 
     res = execute(grasp.name)
     assert res.success and res.final_touch_state == 1, res.summary  # ON: holding it
-    (before,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    (before,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     res = execute(carry.name)
     assert res.success and res.final_touch_state == 1, res.summary
-    (after,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    (after,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     assert after.status == "in_hand", (res.summary, after)
     assert after.pose.position.z > before.pose.position.z + 0.1  # lifted with the hand

@@ -78,12 +78,13 @@ def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, p
     probe.wait_for_service(predict, timeout=30.0)
 
     # --- documented errors, the node keeps serving
-    bad = probe.call(predict, PredictEffect.Request(behavior="juggle", parameters=[0.0]))
+    bad = probe.call(predict, PredictEffect.Request(behavior="juggle", parameters=[0.0]),
+                     attempts=3)
     assert not bad.success and "unknown behaviour 'juggle'" in bad.message
     bad = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0],
-                                                    features=[0.0] * 5))
+                                                    features=[0.0] * 5), attempts=3)
     assert not bad.success and "features have 5 entries" in bad.message
-    bad = probe.call(categorize, CategorizeEffect.Request(effect=[0.0] * 3))
+    bad = probe.call(categorize, CategorizeEffect.Request(effect=[0.0] * 3), attempts=3)
     assert not bad.success and "effect has 3 entries" in bad.message
 
     explorer = launch("explorer", params_files=[config / "explorer.yaml"],
@@ -121,7 +122,8 @@ def test_phase2_trials_and_live_predict_checks_over_the_graph(learned, launch, p
     assert probe.call(spawn, SpawnObject.Request(shape="box", dimensions=[0.09, 0.09, 0.12],
                                                  clear_existing=True), timeout=20.0).success
     probe.spin_for(1.5)  # a few camera frames of the new scene
-    res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
+    res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]),
+                     attempts=3)
     assert res.success, res.message
     assert 0 <= res.category_id < len(model.categories)
     assert res.category_label == model.categories[res.category_id].label
@@ -170,7 +172,8 @@ def test_hardware_swap_standin_driver_operator_mode(learned, launch, probe, shar
     deadline = time.monotonic() + 30.0
     while True:
         probe.spin_for(1.0)
-        res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]))
+        res = probe.call(predict, PredictEffect.Request(behavior=grasp.name, parameters=[0.0]),
+                         attempts=3)
         if res.success or "no /perception/objects" not in res.message \
                 or time.monotonic() > deadline:
             break

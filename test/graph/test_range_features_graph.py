@@ -39,7 +39,7 @@ def test_perceived_object_centre_matches_ground_truth(launch, probe, share_dir):
                      timeout=20.0)
     assert res.success, res.message
     probe.spin_for(1.0)  # settle
-    (gt,) = probe.call(truth, GetObjectGroundTruth.Request()).objects
+    (gt,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     n = len(objects)
     probe.wait_until(lambda: len(objects) > n + 1 and objects[-1].objects, 30.0,
                      "an object on /perception/objects")

@@ -152,7 +152,7 @@ def test_commands_services_and_bad_input(launch, probe):
     assert (res.object.pose.position.x, res.object.pose.position.y) == pytest.approx(spot,
                                                                                      abs=1e-3)
     probe.spin_for(1.0)  # let it settle (sim runs 4x)
-    gt = probe.call(truth, GetObjectGroundTruth.Request())
+    gt = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3)
     assert gt.success and len(gt.objects) == 1
     assert gt.objects[0].status == "on_table"
     table_top = SimCellConfig().table.height
@@ -163,7 +163,7 @@ def test_commands_services_and_bad_input(launch, probe):
     bad = probe.call(spawn, SpawnObject.Request(shape="sphere", dimensions=[float("nan")]))
     assert not bad.success
 
-    assert probe.call(reset, Trigger.Request()).success
-    assert probe.call(truth, GetObjectGroundTruth.Request()).objects == []
+    assert probe.call(reset, Trigger.Request(), attempts=3).success
+    assert probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects == []
     probe.wait_until(lambda: np.allclose(arm_q(), rest, atol=0.01), 10.0, "arm back at rest")
     bridge.assert_alive()

@@ -66,7 +66,7 @@ def test_range_features_sees_a_placed_box(launch, probe, share_dir):
                                                         obj.position.z] + [p.x, p.y, p.z]
     assert np.linalg.norm(centre - [placed.x, placed.y, placed.z]) < 0.015  # noise on
 
-    assert probe.call(clear, Trigger.Request()).success
+    assert probe.call(clear, Trigger.Request(), attempts=3).success
     n = len(objects)
     probe.wait_until(lambda: len(objects) > n + 1 and not objects[-1].objects, 20.0,
                      "an empty table again")
