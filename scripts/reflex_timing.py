@@ -17,7 +17,8 @@ import argparse
 from collections import deque
 
 
-def run_trial(spec, mode: str, k: int) -> tuple[list[str], str]:
+def run_trial(spec, mode: str, k: int, servo_cap: float | None = None
+              ) -> tuple[list[str], str]:
     from affordance_ros.core.phase1 import run_batch_trial
     from affordance_ros.core.sim import SimCell
 
@@ -27,6 +28,8 @@ def run_trial(spec, mode: str, k: int) -> tuple[list[str], str]:
         steps = [0]
 
         def set_hand_targets(targets, max_velocities=None, forces=None):
+            if servo_cap is not None:  # the hand's servo speed, whatever the executor asks
+                max_velocities = servo_cap
             if k == 0:
                 return apply(targets, max_velocities=max_velocities, forces=forces)
             due = steps[0] + k if mode == "delay" else (steps[0] // k + 1) * k
@@ -57,6 +60,10 @@ def main() -> int:
                     help="setpoint delays [physics steps of 1/240 s]")
     ap.add_argument("--bursts", type=int, nargs="*", default=[12, 24, 48],
                     help="burst periods [physics steps]")
+    ap.add_argument("--servo-cap", type=float, default=None,
+                    help="hand servo speed cap [rad/s] for every setpoint (default: what the "
+                         "executor passes, the 6 rad/s joint limit; sim_bridge's "
+                         "hand_max_velocity)")
     args = ap.parse_args()
     runs = [("delay", 0)] + [("delay", k) for k in args.delays] + \
         [("burst", k) for k in args.bursts]
@@ -68,7 +75,7 @@ def main() -> int:
         print(f"trial {args.hand} {index}: V {spec.speed:.3f} m/s, reflex {reflex}", flush=True)
         reference = None
         for mode, k in runs:
-            segments, status = run_trial(spec, mode, k)
+            segments, status = run_trial(spec, mode, k, args.servo_cap)
             reference = reference or (segments, status)
             differs = (segments, status) != reference
             changed += differs
