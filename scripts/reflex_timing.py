@@ -1,20 +1,63 @@
 #!/usr/bin/env python3
-"""How sensitive are Phase I outcomes to the timing of the reflex's hand setpoints?
+"""How sensitive are grasp outcomes to the timing of the controller's commands?
 
-Replays Phase I trials in the batch executor (real PyBullet, one fresh world a run) with the
-hand setpoints reaching the simulated hand either late (`--delays`: every setpoint k physics
-steps late) or in bursts (`--bursts`: setpoints held back and delivered together every k
-steps, what a controller process that falls behind and catches up does), and prints each
+Replays, in the batch executor (real PyBullet, one fresh world a run), either Phase I trials
+(`--trials`) or the discovered grasp primitive executed at given speeds on the Phase I box
+(`--grasp V ...`, what the Phase I graph test's final check does), with the hand setpoints
+reaching the simulated hand late (`--delays`: every setpoint k physics steps late) or in bursts
+(`--bursts`: setpoints held back and delivered together every k steps, what a controller process
+that falls behind and catches up does), or with the arm's stop-on-touch trajectory arriving
+k steps late (`--stop-delays`). `--servo-cap R` caps the hand's servo speed for every setpoint
+(sim_bridge's `hand_max_velocity`; default: the executor's 6 rad/s joint limit). Prints each
 run's touch segments and where the object ended up. Outcomes that change with k are what the
 node graph can lose on a loaded machine.
 
     python scripts/reflex_timing.py --seed 551 --trials 1 3 4 9 10 --bursts 12 24 48
+    python scripts/reflex_timing.py --grasp 0.082 0.094 0.104 --servo-cap 1.0
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import deque
+
+BOX = {"shape": "box", "dimensions": [0.05, 0.05, 0.07], "mass": 0.2}  # the Phase I object
+
+
+def instrument(cell, mode: str, k: int, servo_cap: float | None) -> None:
+    """Route the cell's hand setpoints and later arm trajectories through the timing model."""
+    apply, step, follow = cell.set_hand_targets, cell.step, cell.follow_trajectory
+    hand: deque = deque()  # (due step, targets, max velocities)
+    arm: deque = deque()  # (due step, args, kwargs)
+    steps, trajectories = [0], [0]
+
+    def set_hand_targets(targets, max_velocities=None, forces=None):
+        if servo_cap is not None:  # the hand's servo speed, whatever the executor asks
+            max_velocities = servo_cap
+        if k == 0 or mode == "stop":
+            return apply(targets, max_velocities=max_velocities, forces=forces)
+        due = steps[0] + k if mode == "delay" else (steps[0] // k + 1) * k
+        hand.append((due, list(targets), max_velocities))
+
+    def follow_trajectory(*args, **kwargs):
+        trajectories[0] += 1
+        if mode != "stop" or k == 0 or trajectories[0] == 1:  # the plan itself starts on time
+            return follow(*args, **kwargs)
+        arm.append((steps[0] + k, args, kwargs))  # keeps its start time: joins late
+
+    def stepped(*args, **kwargs):
+        out = step(*args, **kwargs)
+        steps[0] += 1
+        while hand and hand[0][0] <= steps[0]:
+            _, targets, maxv = hand.popleft()
+            apply(targets, max_velocities=maxv)
+        while arm and arm[0][0] <= steps[0]:
+            _, a, kw = arm.popleft()
+            follow(*a, **kw)
+        return out
+
+    cell.set_hand_targets, cell.step, cell.follow_trajectory = (set_hand_targets, stepped,
+                                                                follow_trajectory)
 
 
 def run_trial(spec, mode: str, k: int, servo_cap: float | None = None
@@ -23,29 +66,38 @@ def run_trial(spec, mode: str, k: int, servo_cap: float | None = None
     from affordance_ros.core.sim import SimCell
 
     with SimCell() as cell:
-        apply, step = cell.set_hand_targets, cell.step
-        pending: deque = deque()  # (due step, targets, max velocities)
-        steps = [0]
-
-        def set_hand_targets(targets, max_velocities=None, forces=None):
-            if servo_cap is not None:  # the hand's servo speed, whatever the executor asks
-                max_velocities = servo_cap
-            if k == 0:
-                return apply(targets, max_velocities=max_velocities, forces=forces)
-            due = steps[0] + k if mode == "delay" else (steps[0] // k + 1) * k
-            pending.append((due, list(targets), max_velocities))
-
-        def stepped(*args, **kwargs):
-            out = step(*args, **kwargs)
-            steps[0] += 1
-            while pending and pending[0][0] <= steps[0]:
-                _, targets, maxv = pending.popleft()
-                apply(targets, max_velocities=maxv)
-            return out
-
-        cell.set_hand_targets, cell.step = set_hand_targets, stepped
+        instrument(cell, mode, k, servo_cap)
         record = run_batch_trial(cell, spec)
     return record["outcome"]["touch_segments"], record["outcome"]["object_status"]
+
+
+def run_grasp(speed: float, mode: str, k: int, servo_cap: float | None = None
+              ) -> tuple[list[str], str]:
+    """The grasp primitive (open, off->on, reflex, towards the object) at parent speed V,
+    alpha 0, on the box at the object spot: stops on touch ON and holds, as motion_controller
+    executes it."""
+    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
+    from affordance_ros.core.motion.primitives import plan_primitive
+    from affordance_ros.core.sim import SimCell
+    from affordance_ros.core.tactile import TouchPerception
+
+    grasp = Primitive("grasp", "open", "off", "on", True, "towards_object", (0, 0), (0, 0),
+                      5, 5, "", (speed, speed), speed)
+    config = MotionConfig()
+    with SimCell() as cell:
+        cell.spawn_object(BOX["shape"], BOX["dimensions"], mass=BOX["mass"])
+        cell.step(120)  # settle
+        spot = cell.config.object_spot
+        plan = plan_primitive(cell.kinematics, grasp, 0.0, None, config,
+                              start_configuration=cell.joint_state().positions[:7],
+                              object_position=[spot[0], spot[1],
+                                               config.default_object_position[2]],
+                              object_half_extent=BOX["dimensions"][0] / 2)
+        instrument(cell, mode, k, servo_cap)
+        rec = execute_swing_hand(cell, plan, GraspReflex(config), TouchPerception())
+        status = cell.object_ground_truth()[0].status
+    return [s.state.name for s in rec.touch_segments()], status
 
 
 def main() -> int:
@@ -55,34 +107,51 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=551, help="Phase I run seed")
     ap.add_argument("--hand", choices=["open", "clenched"], default="open")
     ap.add_argument("--trials", type=int, nargs="+", default=[1, 3, 4, 9, 10],
-                    help="trial indices of that hand state")
+                    help="Phase I trial indices of that hand state")
+    ap.add_argument("--grasp", type=float, nargs="+", default=None, metavar="V",
+                    help="replay the grasp primitive at these speeds [m/s] instead of trials")
     ap.add_argument("--delays", type=int, nargs="*", default=[2, 8, 16],
                     help="setpoint delays [physics steps of 1/240 s]")
     ap.add_argument("--bursts", type=int, nargs="*", default=[12, 24, 48],
                     help="burst periods [physics steps]")
+    ap.add_argument("--stop-delays", type=int, nargs="*", default=[],
+                    help="delays of the arm's stop-on-touch trajectory [physics steps]")
     ap.add_argument("--servo-cap", type=float, default=None,
                     help="hand servo speed cap [rad/s] for every setpoint (default: what the "
                          "executor passes, the 6 rad/s joint limit; sim_bridge's "
                          "hand_max_velocity)")
     args = ap.parse_args()
     runs = [("delay", 0)] + [("delay", k) for k in args.delays] + \
-        [("burst", k) for k in args.bursts]
-    changed = 0
-    for index in args.trials:
-        spec = trial_spec(Phase1Config(seed=args.seed), args.hand, index)
-        reflex = (f"disabled at {spec.disable_fraction:.2f} of the swing"
-                  if spec.disable_reflex else "on")
-        print(f"trial {args.hand} {index}: V {spec.speed:.3f} m/s, reflex {reflex}", flush=True)
+        [("burst", k) for k in args.bursts] + [("stop", k) for k in args.stop_delays]
+    if args.grasp:
+        cases = [(f"grasp V {v:.3f} m/s on the box", lambda m, k, v=v: run_grasp(
+            v, m, k, args.servo_cap)) for v in args.grasp]
+    else:
+        cases = []
+        for index in args.trials:
+            spec = trial_spec(Phase1Config(seed=args.seed), args.hand, index)
+            reflex = (f"disabled at {spec.disable_fraction:.2f} of the swing"
+                      if spec.disable_reflex else "on")
+            cases.append((f"trial {args.hand} {index}: V {spec.speed:.3f} m/s, reflex {reflex}",
+                          lambda m, k, spec=spec: run_trial(spec, m, k, args.servo_cap)))
+    changed = not_on = 0
+    for title, run in cases:
+        print(title, flush=True)
         reference = None
         for mode, k in runs:
-            segments, status = run_trial(spec, mode, k, args.servo_cap)
+            segments, status = run(mode, k)
             reference = reference or (segments, status)
             differs = (segments, status) != reference
             changed += differs
+            not_on += bool(args.grasp) and segments[-1] != "ON"
             label = "as sent" if k == 0 else f"{mode} {k:2d} steps ({k / 240 * 1000:.0f} ms)"
             print(f"  {label:24s} {' '.join(segments):40s} {status}"
                   f"{'   <- differs' if differs else ''}", flush=True)
-    print(f"{changed} of {len(args.trials) * (len(runs) - 1)} timing variants changed an outcome")
+    variants = len(cases) * (len(runs) - 1)
+    cap = f"{args.servo_cap} rad/s" if args.servo_cap is not None else "the joint limit"
+    print(f"servo cap {cap}: {changed} of {variants} timing variants changed an outcome")
+    if args.grasp:
+        print(f"{not_on} of {len(cases) * len(runs)} grasp runs ended without the touch ON")
     return 0
 
 
