@@ -99,7 +99,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
         # ExternalShutdownException. A SIGINT that lands while rclpy converts a taken message
         # to Python turns the KeyboardInterrupt into pybind11's "Unable to convert call
         # argument '0' to Python object" before rclpy's signal thread has shut the context
-        # down (seen once at teardown in CI on motion_controller's 240 Hz /joint_states).
+        # down (motion_controller, once, at a test's teardown in the CI of stop 14).
         # Both are a clean shutdown; anything that leaves the context up is not.
         if not _shut_down_within(1.0):
             raise
