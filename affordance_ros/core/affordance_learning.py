@@ -117,6 +117,18 @@ class LearningResult:
     timings: dict = field(default_factory=dict)
 
 
+def make_clustering(cfg: LearningConfig, random_state: int | None = None
+                    ) -> ChannelEffectClustering:
+    """Algorithm 2 as configured by `cfg`, seeded with cfg.seed unless `random_state`."""
+    return ChannelEffectClustering(
+        channels=cfg.channels, k_max=cfg.k_max, n_opt=cfg.n_opt,
+        accuracy_threshold=cfg.accuracy_threshold, check_folds=cfg.check_folds,
+        check_max_samples=cfg.check_max_samples, check_C=cfg.check_C,
+        min_category_size=cfg.min_category_size, ignore_vanished=cfg.ignore_vanished,
+        label_rules=cfg.label_rules(),
+        random_state=cfg.seed if random_state is None else random_state)
+
+
 def predictor_inputs(dataset: RelationDataset) -> np.ndarray:
     return np.hstack([dataset.features_before, dataset.alpha])
 
@@ -193,12 +205,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
     x = predictor_inputs(dataset)
 
     t0 = time.perf_counter()
-    clustering = ChannelEffectClustering(
-        channels=cfg.channels, k_max=cfg.k_max, n_opt=cfg.n_opt,
-        accuracy_threshold=cfg.accuracy_threshold, check_folds=cfg.check_folds,
-        check_max_samples=cfg.check_max_samples, check_C=cfg.check_C,
-        min_category_size=cfg.min_category_size, ignore_vanished=cfg.ignore_vanished,
-        label_rules=cfg.label_rules(), random_state=cfg.seed).fit(x, dataset.effect)
+    clustering = make_clustering(cfg).fit(x, dataset.effect)
     timings["algorithm2_s"] = time.perf_counter() - t0
     y = clustering.labels_
     m = len(clustering.categories_)
@@ -370,8 +377,8 @@ def write_reports(result: LearningResult, out_dir: str | Path) -> dict[str, Path
                       rows, "Table III: effect categories (upper level)")
     dropped = [cmb for cmb in cl.combinations_ if not cmb.kept]
     t3 += "\nDiscarded combinations: " + (", ".join(
-        f"({combination_names(cmb.clusters)}: {cmb.member_count} instances, bal. acc. "
-        f"{_fmt(cmb.accuracy)})" for cmb in dropped) or "none") + "\n"
+        f"({cmb.label}: {combination_names(cmb.clusters)}: {cmb.member_count} instances, "
+        f"bal. acc. {_fmt(cmb.accuracy)})" for cmb in dropped) or "none") + "\n"
     paths["table3"] = out / "table3_categories.md"
 
     cm = result.computed.confusion

@@ -168,6 +168,9 @@ class Combination:
     member_count: int
     accuracy: float  # nan when too small to check
     kept: bool
+    # Suggested name of its members' mean effect: also for a discarded combination, so a
+    # report can say that e.g. "grasped and disappeared" was found but failed the check.
+    label: str = ""
 
 
 def _balanced_cv(x, y, folds, C, seed, n_jobs) -> float:
@@ -356,16 +359,18 @@ class ChannelEffectClustering(BaseEstimator):
         self.categories_ = []
         for combo in sorted(status):
             count, acc, kept = status[combo]
+            # Combinations leave `alive` whole, so every instance with the code is a member.
+            members = np.all(codes == combo, 1)
+            proto = eff[members].mean(0)
+            label = describe_effect(proto, rules)
             self.combinations_.append(Combination(dict(zip(names, map(int, combo))), count, acc,
-                                                  kept))
+                                                  kept, label))
             if not kept:
                 continue
-            members = alive & np.all(codes == combo, 1)
             cid = len(self.categories_)
             self.labels_[members] = cid
-            proto = eff[members].mean(0)
             self.categories_.append(EffectCategory(
-                cid, describe_effect(proto, rules), proto, int(members.sum()),
+                cid, label, proto, int(members.sum()),
                 dict(zip(names, map(int, combo))), float(acc)))
         _unique_labels(self.categories_)
         return self

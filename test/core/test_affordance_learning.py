@@ -222,3 +222,34 @@ def test_saved_model_assigns_effects_like_the_fitted_clustering(learned, tmp_pat
     assert len(set(ids.tolist()) - {-1}) == len(model.categories)
     with pytest.raises(ModelInputError, match="effects must be finite"):
         model.assign_effects(np.zeros((1, 5)))
+
+
+def test_a_discarded_combination_keeps_its_suggested_name(tmp_path):
+    """Inputs of the grasped-and-disappeared trials taken from random other trials: the effect
+    is still found (the clusters are of effects) but cannot be predicted, so the check
+    discards it, and the report names what it discarded."""
+    from affordance_ros.core.affordance_learning import predictor_inputs
+
+    ds = generate_dataset(N, seed=11)
+    truth = np.array(true_outcomes(N, seed=11))
+    x = predictor_inputs(ds)
+    rng = np.random.default_rng(3)
+    scrambled = np.flatnonzero(truth == "grasped_disappeared")
+    assert len(scrambled) >= 30  # enough to be a combination of its own
+    x[scrambled] = x[rng.choice(np.flatnonzero(truth != "grasped_disappeared"),
+                                len(scrambled))]
+    cl = ChannelEffectClustering(n_opt=3, random_state=0).fit(x, ds.effect)
+    assert "grasped and disappeared" not in [c.label for c in cl.categories_]
+    dropped = [cmb for cmb in cl.combinations_
+               if cmb.label == "grasped and disappeared" and not cmb.kept]
+    assert dropped and max(cmb.member_count for cmb in dropped) >= 0.8 * len(scrambled)
+    assert all(not (cmb.accuracy >= cl.accuracy_threshold) for cmb in dropped)
+    # every combination's name is that of its members' mean effect, kept or not
+    for cmb in cl.combinations_:
+        codes = np.stack([ch.labels for ch in cl.channels_ if ch.accepted], 1)
+        members = np.all(codes == [cmb.clusters[n] for n in cl.accepted_channels_], 1)
+        assert members.sum() == cmb.member_count
+        assert cmb.label == describe_effect(ds.effect[members].mean(0))
+    # and the kept ones are the categories, with the same names (before any "(2)" suffix)
+    kept = sorted(cmb.label for cmb in cl.combinations_ if cmb.kept)
+    assert kept == sorted(re.sub(r" \(\d+\)$", "", c.label) for c in cl.categories_)
