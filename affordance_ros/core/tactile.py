@@ -170,6 +170,8 @@ class TouchPerception:
         self.config = config or TactileConfig()
         self.kernel = half_gaussian_window(self.config.window_size, self.config.sigma,
                                            self.config.normalize_window)
+        self._checked_names: tuple | None = None  # zone names validated last (see validate)
+        self._checked_palm_index = self.config.num_zones - 1
         self.reset()
 
     def reset(self) -> None:
@@ -206,7 +208,9 @@ class TouchPerception:
                 bad = np.flatnonzero(forces < 0).tolist()
                 raise TactileInputError(f"negative force in zone(s) {bad}")
         palm_index = n - 1
-        if zone_names is not None and len(zone_names) > 0:
+        if zone_names is not None and zone_names is self._checked_names:
+            palm_index = self._checked_palm_index  # the same names object as last time
+        elif zone_names is not None and len(zone_names) > 0:
             if len(zone_names) != n:
                 raise TactileInputError(f"expected {n} zone names, got {len(zone_names)}")
             try:
@@ -214,6 +218,8 @@ class TouchPerception:
             except ValueError:
                 raise TactileInputError(
                     f"zone names lack the palm zone '{self.config.palm_zone}'") from None
+            if isinstance(zone_names, tuple):  # immutable: the check holds while it is reused
+                self._checked_names, self._checked_palm_index = zone_names, palm_index
         contacts = contacts.astype(bool)
         return float(stamp), contacts, bool(contacts[palm_index])
 

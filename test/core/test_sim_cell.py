@@ -210,6 +210,35 @@ def test_tactile_zones(fresh):
     assert tr.force[TACTILE_ZONES.index("middle_link_3")] == pytest.approx(0.05 * 9.81, rel=0.2)
 
 
+def test_contacts_are_read_once_a_step_and_fresh_after_objects_change(fresh):
+    """step() and tactile() share one contact query a step; removing or spawning an object
+    invalidates it, so a removed box is not felt from a stale query."""
+    hold_palm_up(fresh)
+    pos, _ = fresh.palm_pose()
+    fresh.spawn_object("box", (0.06, 0.06, 0.04), position=pos + [0, 0, 0.021],
+                       orientation=[0, 0, 0, 1], mass=0.2)
+    fresh.step(30)
+    first, again = fresh.tactile(), fresh.tactile()
+    assert first.force[-1] == pytest.approx(0.2 * 9.81, rel=0.1)
+    assert np.array_equal(first.force, again.force)
+    first.force[-1] = -1.0  # a caller's copy: changing it must not reach the next read
+    assert fresh.tactile().force[-1] > 0
+    fresh.remove_objects()
+    assert fresh.tactile().force[-1] == 0  # same step, new object set: queried again
+
+
+def test_palm_motion_and_hand_positions_match_the_single_queries(fresh):
+    hold_palm_up(fresh)
+    fresh.set_hand_targets(hand_vector(FIST), max_velocities=1.0)
+    fresh.step(20)  # fingers moving
+    pos, vel = fresh.palm_motion()
+    assert np.array_equal(pos, fresh.palm_pose()[0])
+    assert np.array_equal(vel, fresh.hand_velocity())
+    q = fresh.hand_positions()
+    assert q.shape == (len(HAND_JOINT_NAMES),) and np.any(q > 0.01)
+    assert np.array_equal(q, fresh.joint_state().positions[7:])
+
+
 def test_tactile_hold_time(fresh):
     """A zone stays on for tactile.hold_time after its last contact (a skin relaxing after a
     tap), so a one-step bounce is still seen by the 240 Hz touch pipeline."""

@@ -135,6 +135,19 @@ def test_palm_contact_by_zone_name():
     assert not p.process(0.01, c, zone_names=names).palm_contact
 
 
+def test_zone_names_checked_again_when_they_change():
+    """validate() skips the palm lookup for the very tuple it checked last, nothing else."""
+    p = TouchPerception()
+    c = np.zeros(16, bool)
+    c[TACTILE_ZONES.index("palm")] = True
+    for k in range(3):
+        assert p.process(0.01 * k, c, zone_names=TACTILE_ZONES).palm_contact
+    with pytest.raises(TactileInputError, match="lack the palm zone"):
+        p.process(0.05, c, zone_names=("a",) * 16)
+    assert not p.process(0.06, c, zone_names=("palm",) + TACTILE_ZONES[:-1]).palm_contact
+    assert p.process(0.07, c, zone_names=TACTILE_ZONES).palm_contact
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"contacts": np.zeros(15, bool)}, "expected 16 contact zones, got 15"),
     ({"forces": [float("nan")] + [0.0] * 15}, "non-finite force in zone(s) [0]"),

@@ -159,7 +159,7 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
             phase_index = {id(p): k for k, p in enumerate(plan.phases)}
             stop_state = -1
             n = step + int(math.ceil((plan.duration - t) / cell.timestep - 1e-9))
-        hand_q = cell.joint_state().positions[7:]
+        hand_q = cell.hand_positions()
         targets = reflex.update(now, sample, hand_q)
         if not np.array_equal(targets, last_targets):  # targets persist in the cell
             cell.set_hand_targets(targets, max_velocities=vmax)
@@ -175,12 +175,12 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
             objects_at["reflex_disabled"] = cell.object_ground_truth()
         was_enabled = reflex.enabled
 
-        pos, _ = cell.palm_pose()
+        pos, velocity = cell.palm_motion()
         rows["t"].append(t)
         rows["phase"].append(k)
         rows["direction"].append(int(ph.direction))
         rows["palm_position"].append(pos)
-        rows["palm_velocity"].append(cell.hand_velocity())
+        rows["palm_velocity"].append(velocity)
         rows["contacts"].append(reading.contact)
         rows["raw"].append(sample.raw)
         rows["convolved"].append(sample.convolved)

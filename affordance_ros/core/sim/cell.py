@@ -87,6 +87,8 @@ class SimCell:
         self._step_count = 0
         self._follower: TrajectoryFollower | None = None
         self._objects: dict[int, _ObjectRecord] = {}
+        self._objects_version = 0  # bumped when objects come or go (contact cache key)
+        self._contacts_cache = None
 
         self._tmpdir = tempfile.mkdtemp(prefix="affordance_cell_")
         cell_path = Path(self._tmpdir) / "cell.urdf"
@@ -437,6 +439,18 @@ class SimCell:
         """Pose of `palm_center` (+z out of the palm, +x towards the fingertips)."""
         return self.link_pose(PALM_FRAME)
 
+    def palm_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position [m], linear velocity [m/s]) of palm_center in the world frame: palm_pose()'s
+        position and hand_velocity() from one link query (the executor reads both every step)."""
+        s = p.getLinkState(self.robot, self._palm_link, computeLinkVelocity=1,
+                           computeForwardKinematics=1, physicsClientId=self.client)
+        return np.array(s[4]), np.array(s[6])
+
+    def hand_positions(self) -> np.ndarray:
+        """The 16 hand joint positions [rad] (HAND_JOINT_NAMES order) = joint_state()'s last 16."""
+        states = p.getJointStates(self.robot, self._hand_indices, physicsClientId=self.client)
+        return np.array([st[0] for st in states])
+
     def hand_velocity(self) -> np.ndarray:
         """Linear velocity [m/s] of palm_center in the world frame."""
         s = p.getLinkState(self.robot, self._palm_link, computeLinkVelocity=1,
@@ -483,6 +497,16 @@ class SimCell:
         return TactileReading(TACTILE_ZONES, contact, force)
 
     def _contact_zones(self) -> tuple[np.ndarray, np.ndarray]:
+        # The contact points only change with a step or with the object set: computed once
+        # a step (step() tracks them for hold_time, tactile() reads them again).
+        key = (self._step_count, self._objects_version)
+        if self._contacts_cache is not None and self._contacts_cache[0] == key:
+            return self._contacts_cache[1].copy(), self._contacts_cache[2].copy()
+        force, contact = self._query_contact_zones()
+        self._contacts_cache = (key, force, contact)
+        return force.copy(), contact.copy()
+
+    def _query_contact_zones(self) -> tuple[np.ndarray, np.ndarray]:
         force = np.zeros(len(TACTILE_ZONES))
         contact = np.zeros(len(TACTILE_ZONES), dtype=bool)
         env_ok = self.config.tactile.include_environment
@@ -560,6 +584,7 @@ class SimCell:
                          spinningFriction=cfg.spinning_friction,
                          restitution=cfg.restitution, physicsClientId=c)
         self._objects[body] = _ObjectRecord(shape, dims, m)
+        self._objects_version += 1
         return body
 
     def spawn_random_object(self, rng: np.random.Generator | None = None) -> int:
@@ -576,6 +601,7 @@ class SimCell:
         for body in list(self._objects):
             p.removeBody(body, physicsClientId=self.client)
         self._objects.clear()
+        self._objects_version += 1
 
     @property
     def object_ids(self) -> tuple[int, ...]:
