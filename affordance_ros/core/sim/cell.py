@@ -453,9 +453,7 @@ class SimCell:
 
     def hand_velocity(self) -> np.ndarray:
         """Linear velocity [m/s] of palm_center in the world frame."""
-        s = p.getLinkState(self.robot, self._palm_link, computeLinkVelocity=1,
-                           computeForwardKinematics=1, physicsClientId=self.client)
-        return np.array(s[6])
+        return self.palm_motion()[1]
 
     def forward_kinematics(self, q: Sequence[float],
                            link: str = PALM_FRAME) -> tuple[np.ndarray, np.ndarray]:
