@@ -36,6 +36,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionClient
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from std_srvs.srv import Trigger
@@ -243,6 +244,12 @@ class Explorer(Node):
             self.write_status(False, str(exc))
         self.done = True
         if self.exit_when_done:
+            # The last relation instance was published a moment ago: let the reliable
+            # subscribers (learner, recorder) have it before the process goes away.
+            if self.context.ok() and not self.relation_pub.wait_for_all_acked(
+                    Duration(seconds=2.0)):
+                self.get_logger().warning("/relation_instances: not every subscriber "
+                                          "acknowledged the last messages within 2 s")
             self.get_logger().info("exploration finished; exiting")
             rclpy.try_shutdown()
 
