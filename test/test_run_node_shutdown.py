@@ -3,7 +3,13 @@ from a real error (RuntimeError with the context still up)."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 import threading
+import time
+from pathlib import Path
 
 import pytest
 
@@ -35,3 +41,29 @@ def test_runtime_error_with_the_context_up_is_raised():
     with pytest.raises(RuntimeError, match="Unable to convert"):
         run_node(make_node, args=[], spin=spin)
     assert not rclpy.ok()  # run_node still shut rclpy down
+
+
+def test_sigint_inside_a_destructor_exits_without_a_traceback(tmp_path):
+    """A KeyboardInterrupt raised inside __del__ is swallowed with a traceback on stderr (CI of
+    stop 15: rclpy's Future.__del__ in motion_controller). run_node's SIGINT handler must not
+    raise: rclpy's own handler shuts the context down, which ends spin."""
+    log = tmp_path / "probe.out"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name(
+            "sigint_probe_node.py"))], stdout=out, stderr=subprocess.STDOUT,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        try:
+            deadline = time.monotonic() + 30
+            while "spinning" not in log.read_text() and time.monotonic() < deadline:
+                assert proc.poll() is None, log.read_text()
+                time.sleep(0.05)
+            time.sleep(0.5)  # the timer churns destructors now
+            proc.send_signal(signal.SIGINT)
+            rc = proc.wait(timeout=10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    text = log.read_text()
+    assert rc == 0, text
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text

@@ -4,6 +4,8 @@ conversions, QoS profiles, and a standard main()."""
 from __future__ import annotations
 
 import dataclasses
+import signal
+import threading
 import time
 
 import rclpy
@@ -82,10 +84,43 @@ def _shut_down_within(seconds: float) -> bool:
     return True
 
 
+class _QuietSigint:
+    """A Python-level SIGINT handler that does not raise on the first signal.
+
+    rclpy's C handler shuts the context down and then calls the Python handler that was in
+    place at rclpy.init. With Python's default one a KeyboardInterrupt is raised wherever the
+    main thread happens to be, e.g. inside rclpy's Future.__del__ ("Exception ignored in ...",
+    a traceback on stderr: motion_controller at a test's teardown in the CI of stop 15). The
+    context shutdown alone ends spin (ExternalShutdownException); a second Ctrl-C still
+    raises KeyboardInterrupt, for a node stuck outside the executor."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.previous = None
+
+    def __call__(self, signum, frame) -> None:
+        self.count += 1
+        if self.count > 1:
+            raise KeyboardInterrupt
+
+    def install(self) -> bool:
+        if threading.current_thread() is not threading.main_thread():
+            return False  # signal.signal only works on the main thread
+        self.previous = signal.signal(signal.SIGINT, self)
+        return True
+
+    def restore(self) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+            self.previous = None
+
+
 def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     """rclpy.init -> spin -> clean shutdown on Ctrl-C / SIGTERM, as ros2/examples nodes do.
 
     `spin(node)` defaults to rclpy.spin; a node that owns resources releases them in close()."""
+    quiet_sigint = _QuietSigint()
+    quiet_sigint.install()  # before rclpy.init, which chains its handler to this one
     rclpy.init(args=args)
     node = None
     try:
@@ -96,10 +131,9 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     except RuntimeError:
         # SIGINT shuts the context down under a spinning executor; rclpy then sometimes
         # raises RCLError ("the given context is not valid") from the wait set instead of
-        # ExternalShutdownException. A SIGINT that lands while rclpy converts a taken message
-        # to Python turns the KeyboardInterrupt into pybind11's "Unable to convert call
-        # argument '0' to Python object" before rclpy's signal thread has shut the context
-        # down (motion_controller, once, at a test's teardown in the CI of stop 14).
+        # ExternalShutdownException. A KeyboardInterrupt that landed while rclpy converted a
+        # taken message to Python became pybind11's "Unable to convert call argument '0' to
+        # Python object" (stop 14's CI, before the quiet SIGINT handler).
         # Both are a clean shutdown; anything that leaves the context up is not.
         if not _shut_down_within(1.0):
             raise
@@ -109,5 +143,6 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
                 node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+        quiet_sigint.restore()
     return 0
 
