@@ -26,25 +26,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 def serve_setbool() -> int:
     """The bare server: answers SetBool with the request's value, nothing else."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from std_srvs.srv import SetBool
+
+    from affordance_ros.nodes.common import run_node
 
     def handle(req, res):
         res.success = req.data
         return res
 
-    rclpy.init()
-    node = rclpy.create_node("bare_setbool_server")
-    node.create_service(SetBool, "/bare_setbool", handle)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    def make_node():
+        node = rclpy.create_node("bare_setbool_server")
+        node.create_service(SetBool, "/bare_setbool", handle)
+        return node
 
+    return run_node(make_node)
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

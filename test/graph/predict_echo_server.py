@@ -8,9 +8,9 @@ normalised to sum 1, message names the behaviour.
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 
 from affordance_interfaces.srv import PredictEffect
+from affordance_ros.nodes.common import run_node
 
 
 def handle(request, response):
@@ -25,19 +25,14 @@ def handle(request, response):
     return response
 
 
-def main():
-    rclpy.init()
+def make_node():
     node = rclpy.create_node("predict_echo_server")
     node.create_service(PredictEffect, "/predict_effect", handle)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node
 
+
+def main():
+    return run_node(make_node)
 
 if __name__ == "__main__":
     sys.exit(main())
