@@ -10,6 +10,7 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -23,6 +24,27 @@ def latched_qos(depth: int = 1) -> QoSProfile:
     """Transient-local QoS: late subscribers get the last message (e.g. primitives, models)."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+# rmw_fastrtps' reliable writers learn of acknowledgements from their periodic heartbeat (3 s by
+# default), so an ack wait lasts up to 3 s after the last publish (2.6-3.0 s measured here,
+# session 10); the bound sits above that.
+ACK_TIMEOUT = 5.0
+
+
+def wait_for_acks(node, publishers, timeout: float = ACK_TIMEOUT) -> list[str]:
+    """Wait, within one shared deadline, until every matched reliable subscriber acknowledged
+    what `node`'s `publishers` sent, so the last messages are not lost when the process exits.
+    Returns the topics still unacknowledged (empty when all were, or the context is down)."""
+    deadline = time.monotonic() + timeout
+    missing = []
+    for pub in publishers:
+        left = max(0.0, deadline - time.monotonic())
+        if not node.context.ok():
+            break
+        if not pub.wait_for_all_acked(Duration(seconds=left)):
+            missing.append(pub.topic_name)
+    return missing
 
 
 def stamp_to_sec(stamp: Time) -> float:

@@ -36,7 +36,6 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionClient
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from std_srvs.srv import Trigger
@@ -70,11 +69,13 @@ from affordance_ros.core.phase2 import (
 )
 from affordance_ros.core.relation_dataset import RelationRecord, RelationWriter
 from affordance_ros.nodes.common import (
+    ACK_TIMEOUT,
     declare_config,
     latched_qos,
     run_node,
     sleep_wall,
     stream_qos,
+    wait_for_acks,
 )
 from affordance_ros.nodes.conversions import primitive_from_msg, primitives_from_array
 
@@ -246,10 +247,10 @@ class Explorer(Node):
         if self.exit_when_done:
             # The last relation instance was published a moment ago: let the reliable
             # subscribers (learner, recorder) have it before the process goes away.
-            if self.context.ok() and not self.relation_pub.wait_for_all_acked(
-                    Duration(seconds=2.0)):
-                self.get_logger().warning("/relation_instances: not every subscriber "
-                                          "acknowledged the last messages within 2 s")
+            if wait_for_acks(self, [self.relation_pub]):
+                self.get_logger().warning(f"/relation_instances: not every subscriber "
+                                          f"acknowledged the last messages within "
+                                          f"{ACK_TIMEOUT:g} s")
             self.get_logger().info("exploration finished; exiting")
             rclpy.try_shutdown()
 

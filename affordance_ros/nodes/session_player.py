@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from affordance_ros.core.recording import BagError, TopicFilter, adapt_to_offers, open_bag
 from affordance_ros.core.recording.config import PlayerConfig
 from affordance_ros.core.recording.playback import Pacer, playback_events
-from affordance_ros.nodes.common import run_node
+from affordance_ros.nodes.common import ACK_TIMEOUT, run_node, wait_for_acks
 from affordance_ros.nodes.session_recorder import SetupError, declare_config_lists
 from affordance_ros.tools.bag import MessageTypeError, message_class, qos_request
 
@@ -141,9 +141,10 @@ class SessionPlayer(Node):
             log.info(f"played {published} messages in {pacer.elapsed():.1f} s ({passes} "
                      f"pass(es), rate {cfg.rate:g}, max lag {pacer.max_lag * 1e3:.1f} ms)")
         # reliable subscribers get the last messages before the publishers go away
-        for pub in self.publishers_by_topic.values():
-            if self.context.ok():
-                pub.wait_for_all_acked(Duration(seconds=2.0))
+        missing = wait_for_acks(self, self.publishers_by_topic.values())
+        if missing:
+            log.warning(f"not every subscriber acknowledged the last messages of "
+                        f"{', '.join(missing)} within {ACK_TIMEOUT:g} s")
 
 
 def parse_cli(argv: list[str]) -> list[Parameter]:
