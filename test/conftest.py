@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 
 import pytest
@@ -14,6 +15,11 @@ def pytest_configure(config):
     # Before anything imports rclpy: localhost-only discovery, a domain no other process holds,
     # and rcl logs in a temporary folder instead of ~/.ros/log.
     global _session_domain
+    # Started as a background job of a non-interactive shell (`scripts/test.sh &`), pytest
+    # inherits SIGINT ignored, and so would every node it starts: the nodes' shutdown would
+    # then not be the one a terminal or CI sees. Give the children Python's default back.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="affordance-ros-log-"))
