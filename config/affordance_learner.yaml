@@ -29,6 +29,7 @@ affordance_learner:
       calibrate: true         # temperature-scaled softmax probabilities
       perfect_baseline: true
       learning_curve: [100, 200, 400, 800, 1200, 1600, 2200]
+      resplits: 3             # further balanced splits the test accuracy is measured on
       visibility_drop: -0.5
       tactile_rise: 0.05
       tactile_drop: -0.05

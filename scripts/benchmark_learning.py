@@ -76,7 +76,8 @@ def main() -> int:
     tm = result.timings
     stage_times = [tm["learning_stage_s"]]
     for _ in range(args.repeat - 1):
-        again = learn_affordances(data, replace(cfg, learning_curve=(), perfect_baseline=False))
+        again = learn_affordances(data, replace(cfg, learning_curve=(), perfect_baseline=False,
+                                                    resplits=0))
         stage_times.append(again.timings["learning_stage_s"])
     if args.repeat > 1:
         print(f"learning stage over {args.repeat} runs: median "
@@ -88,7 +89,8 @@ def main() -> int:
           f"{tm['predictor_total_s']:.1f} s total); learning stage {tm['learning_stage_s']:.1f} s "
           f"(target <= 60 s)")
     print(f"reporting extras: perfect-feature predictor {tm.get('perfect_predictor_s', 0):.1f} s, "
-          f"learning curve {tm['learning_curve_s']:.1f} s; everything {total:.1f} s")
+          f"learning curve {tm['learning_curve_s']:.1f} s, {cfg.resplits} further splits "
+          f"{tm.get('resplits_s', 0):.1f} s; everything {total:.1f} s")
     print("channels: " + "; ".join(
         f"{ch.name} " + " -> ".join(str(a.k) for a in ch.attempts) +
         (" accepted" if ch.accepted else " none") for ch in result.clustering.channels_))

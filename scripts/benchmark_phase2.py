@@ -44,11 +44,9 @@ def channel_summary(clustering) -> dict:
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.affordance_learning import resplit_accuracies
     from affordance_ros.core.discovery import load_primitives
     from affordance_ros.core.entity_features import CHANNEL_ORDER
     from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
-    from affordance_ros.core.relation_dataset import read_relations
     from affordance_ros.tools.phase2_batch import (
         DEFAULT_PARAMS,
         learn,
@@ -94,10 +92,9 @@ def main(argv=None) -> int:
         res = run_phase2_batch(cfg, grasp, folder / "relations.jsonl", workers=args.workers)
         t0 = time.perf_counter()
         learned = learn(folder / "relations.jsonl", folder / variant if variant else folder,
-                        seed, channels=channels)
+                        seed, channels=channels, resplits=args.resplits)
         r = learned["result"]
-        resplits = resplit_accuracies(r, read_relations(folder / "relations.jsonl"),
-                                      args.resplits)
+        resplits = r.resplits
         rows = [json.loads(line) for line in
                 (folder / "relations.jsonl").read_text().splitlines()[1:] if line.strip()]
         status = [row.get("status_after", "") for row in rows]

@@ -7,6 +7,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.sim
@@ -83,6 +84,9 @@ def test_full_report(outputs, tmp_path):
     assert rep.headline["primitives"] == len(primitives)
     assert rep.headline["accuracy"] == pytest.approx(
         outputs["learned"].computed.test_balanced_accuracy, abs=5e-4)
+    resplit_mean = np.mean([r["computed"] for r in outputs["learned"].resplits])
+    assert rep.headline["accuracy_resplits"] == pytest.approx(resplit_mean, abs=5e-4)
+    assert f"{resplit_mean:.3f} (" in md and ", 3 splits) / " in md
     assert rep.headline["categories"] == len(outputs["learned"].clustering.categories_)
     assert rep.headline["predict_checks"] == "1/3"
     assert "**1 of 3** predictions" in md

@@ -64,6 +64,10 @@ class LearningConfig:
     calibrate: bool = True
     perfect_baseline: bool = True  # also train on ground-truth shape, dimensions and pose
     learning_curve: tuple[int, ...] = (100, 200, 400, 800, 1200, 1600, 2200)
+    # further balanced splits the held-out accuracy is measured on as well (each with its own
+    # search; not part of the learning stage): one split's test set is limited by the
+    # smallest category, so its figure alone can move by 10+ points at small sizes
+    resplits: int = 3
     # suggested names (LabelRules)
     visibility_drop: float = -0.5
     tactile_rise: float = 0.05
@@ -83,6 +87,8 @@ class LearningConfig:
             raise ValueError("accuracy_threshold must be in (0, 1]")
         if self.k_max < 1 or self.n_opt < 1 or self.n_test < 0 or self.n_train < 2:
             raise ValueError("k_max, n_opt >= 1, n_test >= 0, n_train >= 2 required")
+        if self.resplits < 0:
+            raise ValueError("resplits must be >= 0")
 
     def label_rules(self) -> LabelRules:
         return LabelRules(visibility_drop=self.visibility_drop, tactile_rise=self.tactile_rise,
@@ -115,6 +121,7 @@ class LearningResult:
     test_index: np.ndarray
     learning_curve: list[dict]  # {"n_train", "computed", "perfect"}
     timings: dict = field(default_factory=dict)
+    resplits: list[dict] = field(default_factory=list)  # {"computed", "perfect"} a split
 
 
 def make_clustering(cfg: LearningConfig, random_state: int | None = None
@@ -253,6 +260,13 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
         curve.append(point)
     timings["learning_curve_s"] = time.perf_counter() - t0
 
+    resplits = []
+    if cfg.resplits and len(test):
+        t0 = time.perf_counter()
+        inputs = {"computed": x} if xp is None else {"computed": x, "perfect": xp}
+        resplits = split_accuracies(y, inputs, cfg, cfg.resplits)
+        timings["resplits_s"] = time.perf_counter() - t0
+
     s = predictor.search_
     training = {
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "source": source,
@@ -261,6 +275,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
         "category_counts": [c.member_count for c in clustering.categories_],
         "test_balanced_accuracy": computed.test_balanced_accuracy,
         "perfect_test_balanced_accuracy": perfect.test_balanced_accuracy if perfect else None,
+        "resplit_balanced_accuracy": resplits,
         "C": predictor.C_, "gamma": predictor.gamma_,
         "search": {"method": s.method, "cv_score": s.score, "evaluated": s.evaluated,
                    "seconds": s.seconds},
@@ -269,7 +284,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
         "timings": timings, "sklearn": sklearn.__version__, "numpy": np.__version__}
     model = EffectModel.from_fitted(clustering, predictor, behavior, dataset.alpha_dim, training)
     return LearningResult(cfg, behavior, clustering, model, computed, perfect, train, test,
-                          curve, timings)
+                          curve, timings, resplits)
 
 
 def resplit_accuracies(result: LearningResult, dataset: RelationDataset, repeats: int = 5
@@ -307,6 +322,26 @@ def split_accuracies(y, inputs: dict[str, np.ndarray], config: LearningConfig,
 
 
 # -- reports --------------------------------------------------------------------------------
+def resplit_note(result: LearningResult) -> str:
+    """' (mean 0.812 over 3 further splits)' for log lines; '' without resplits."""
+    values = [r["computed"] for r in result.resplits]
+    if not values:
+        return ""
+    return f" (mean {np.mean(values):.3f} over {len(values)} further splits)"
+
+
+def resplit_summary(rows: list[dict], n_test: int) -> str:
+    """One line on the further splits: mean, min and max per input."""
+    parts = []
+    for key in ("computed", "perfect"):
+        values = [r[key] for r in rows if key in r]
+        if values:
+            parts.append(f"{key} mean **{np.mean(values):.3f}** ({min(values):.3f}-"
+                         f"{max(values):.3f})")
+    return (f"on {len(rows)} further balanced splits ({n_test} test instances each, own "
+            f"search): " + ", ".join(parts))
+
+
 def _fmt(v, nd=3) -> str:
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "-"
@@ -442,6 +477,8 @@ def write_reports(result: LearningResult, out_dir: str | Path) -> dict[str, Path
         summary.append(f"- perfect object information: balanced test accuracy "
                        f"**{result.perfect.test_balanced_accuracy:.3f}** (gap "
                        f"{100 * (result.perfect.test_balanced_accuracy - result.computed.test_balanced_accuracy):+.1f} points)")  # noqa: E501
+    if result.resplits:
+        summary.append("- " + resplit_summary(result.resplits, len(result.test_index)))
     summary.append("- timings [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in tm.items()))
     summary += ["- accuracy measure: balanced accuracy (mean per-category recall)", "",
                 t2, t3, tc, "![learning curve](learning_curve.png)",

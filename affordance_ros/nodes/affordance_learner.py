@@ -38,6 +38,7 @@ from affordance_ros.core.affordance_learning import (
     LearningConfig,
     LearningError,
     learn_affordances,
+    resplit_note,
     write_reports,
 )
 from affordance_ros.core.effect_model import EffectModel, ModelFormatError, ModelInputError
@@ -172,7 +173,8 @@ class AffordanceLearner(Node):
         response.message = (
             f"trained on {len(data)} instances in {seconds:.1f} s: "
             f"{len(result.model.categories)} categories ({', '.join(result.model.labels)}), "
-            f"balanced test accuracy {result.computed.test_balanced_accuracy:.3f}{saved}")
+            f"balanced test accuracy {result.computed.test_balanced_accuracy:.3f}"
+            f"{resplit_note(result)}{saved}")
         return response
 
     # -- /predict_effect -------------------------------------------------------------------

@@ -163,6 +163,8 @@ def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) ->
     s = {"instances": res.instances, "rejected": res.rejected,
          "duplicate_trials": res.duplicate_trials}
     summary["phase2"] = s
+    from affordance_ros.core.affordance_learning import resplit_note
+
     if res.instances == 0:
         raise OfflineError("no relation instances in the recording: nothing to learn")
     log("learning: effect categories (Algorithm 2) and the effect predictor ...")
@@ -170,7 +172,7 @@ def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) ->
     r = res.learning
     labels = [f"{c.id} {c.label} ({c.member_count})" for c in r.clustering.categories_]
     log(f"learned in {res.seconds:.1f} s: {len(labels)} categories: {', '.join(labels)}; "
-        f"balanced test accuracy {r.computed.test_balanced_accuracy:.3f}")
+        f"balanced test accuracy {r.computed.test_balanced_accuracy:.3f}{resplit_note(r)}")
     log(f"wrote {res.model} and reports in {out / 'reports'}")
     s.update({"categories": [c.label for c in r.clustering.categories_],
               "test_balanced_accuracy": r.computed.test_balanced_accuracy,

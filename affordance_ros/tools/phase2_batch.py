@@ -108,6 +108,10 @@ def main(argv=None) -> int:
                 if ev is not None:
                     print(f"effect predictor ({ev.name} features): balanced test accuracy "
                           f"{ev.test_balanced_accuracy:.3f}")
+            if r.resplits:
+                from affordance_ros.core.affordance_learning import resplit_summary
+
+                print(resplit_summary(r.resplits, len(r.test_index)).replace("**", ""))
     except (ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -152,6 +152,14 @@ def phase2_headline(phase2_dir: Path) -> dict:
     m = re.search(r"perfect object information: balanced test accuracy \*\*([0-9.]+)\*\*", text)
     if m:
         out["accuracy_perfect"] = float(m.group(1))
+    m = re.search(r"on (\d+) further balanced splits .*?computed mean \*\*([0-9.]+)\*\* "
+                  r"\(([0-9.]+)-([0-9.]+)\)", text)
+    if m:
+        out.update(resplits=int(m.group(1)), accuracy_resplits=float(m.group(2)),
+                   accuracy_resplits_range=(float(m.group(3)), float(m.group(4))))
+    m = re.search(r"further balanced splits .*?perfect mean \*\*([0-9.]+)\*\*", text)
+    if m:
+        out["accuracy_perfect_resplits"] = float(m.group(1))
     m = re.search(r"instances: (\d+), categorised (\d+), train (\d+), held-out test (\d+)", text)
     if m:
         out.update(instances=int(m.group(1)), categorised=int(m.group(2)),
@@ -374,6 +382,8 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report)
         rep.headline["accuracy"] = acc
     if accp is not None:
         rep.headline["accuracy_perfect"] = accp
+    if "accuracy_resplits" in head:
+        rep.headline["accuracy_resplits"] = head["accuracy_resplits"]
     n_cat = len(cats) or 1
     pa = paper.get("prediction_accuracy")
     gain = paper.get("perfect_information_gain")
@@ -384,6 +394,11 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report)
              f"~{100 * gain:.0f} %" if gain is not None else "not transcribed",
              f"{100 * (accp - acc):+.1f} points ({accp:.3f})"
              if acc is not None and accp is not None else "not run"],
+            ["... mean over further balanced splits (computed / perfect)", "-",
+             f"{head['accuracy_resplits']:.3f} ({head['accuracy_resplits_range'][0]:.3f}-"
+             f"{head['accuracy_resplits_range'][1]:.3f}, {head['resplits']} splits) / "
+             f"{_fmt(head.get('accuracy_perfect_resplits'))}"
+             if "accuracy_resplits" in head else "not run"],
             ["train / test instances", f"{paper['n_train']} / {paper['n_test']}",
              f"{head.get('n_train', '?')} / {head.get('n_test', '?')}"],
             ["relation instances", paper["objects"],
@@ -512,6 +527,7 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, scene_png=None,
               "paper_categories_found": "paper's Table III categories found",
               "accuracy": "effect prediction, balanced test accuracy",
               "accuracy_perfect": "... with perfect object information",
+              "accuracy_resplits": "effect prediction, mean over further balanced splits",
               "predict_checks": "live /predict_effect matched the executed grasp"}
     doc.table(["headline", "value"],
               [[labels[k], _fmt(rep.headline[k])] for k in labels if k in rep.headline]

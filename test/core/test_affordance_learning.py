@@ -71,16 +71,33 @@ def test_predictor_accuracy_and_balanced_split(learned):
     assert result.timings["learning_stage_s"] < 60
 
 
-def test_resplits_reevaluate_on_other_balanced_splits(learned):
+def test_resplits_reevaluate_on_other_balanced_splits(learned, tmp_path):
     from affordance_ros.core.affordance_learning import resplit_accuracies
+    from affordance_ros.tools.report import phase2_headline
 
     ds, result = learned
-    rows = resplit_accuracies(result, ds, repeats=3)
-    assert len(rows) == 3 and all(set(r) == {"computed", "perfect"} for r in rows)
+    rows = result.resplits  # SMALL.resplits further splits, computed while learning
+    assert len(rows) == SMALL.resplits == 3
+    assert all(set(r) == {"computed", "perfect"} for r in rows)
     computed = [r["computed"] for r in rows]
     assert len(set(computed)) > 1  # other test sets, not the first split again
     assert all(abs(a - result.computed.test_balanced_accuracy) < 0.15 for a in computed)
-    assert resplit_accuracies(result, ds, repeats=3) == rows  # seeded
+    assert resplit_accuracies(result, ds, repeats=1) == rows[:1]  # seeded, same splits
+    assert result.model.training["resplit_balanced_accuracy"] == rows
+    tm = result.timings  # evaluation only: not part of the learning stage
+    assert "resplits_s" in tm
+    assert tm["learning_stage_s"] == pytest.approx(tm["algorithm2_s"] + tm["predictor_total_s"])
+    # the summary line, and the report reads it back
+    write_reports(result, tmp_path)
+    head = phase2_headline(tmp_path)
+    assert head["resplits"] == 3
+    assert head["accuracy_resplits"] == pytest.approx(np.mean(computed), abs=5e-4)
+    assert head["accuracy_resplits_range"] == pytest.approx((min(computed), max(computed)),
+                                                            abs=5e-4)
+    assert head["accuracy_perfect_resplits"] == pytest.approx(
+        np.mean([r["perfect"] for r in rows]), abs=5e-4)
+    with pytest.raises(ValueError, match="resplits"):
+        LearningConfig(resplits=-1)
 
 
 def test_a_channel_subset_clusters_only_those_channels():
