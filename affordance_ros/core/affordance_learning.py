@@ -287,24 +287,15 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
                           curve, timings, resplits)
 
 
-def resplit_accuracies(result: LearningResult, dataset: RelationDataset, repeats: int = 5
-                       ) -> list[dict]:
-    """Balanced held-out accuracy on `repeats` further random splits of the same categories,
-    each with its own hyperparameter search on its training set (so no test instance has
-    informed the C and gamma it is tested with). A balanced test set is limited by the smallest
-    category (60 instances -> 15 each), so one split's figure moves by several points; the
-    spread over splits says how much. Returns [{"computed", "perfect"}, ...]."""
-    inputs = {"computed": predictor_inputs(dataset)}
-    if result.perfect is not None:
-        inputs["perfect"] = perfect_inputs(dataset)
-    return split_accuracies(result.clustering.labels_, inputs, result.config, repeats)
-
-
 def split_accuracies(y, inputs: dict[str, np.ndarray], config: LearningConfig,
                      repeats: int = 5) -> list[dict]:
     """For each of `repeats` seeded balanced splits of the categories y (-1 = unused), the
-    balanced test accuracy of a searched predictor per input matrix: [{name: accuracy}, ...].
-    Every input sees the same split, so the inputs' figures compare pair by pair."""
+    balanced test accuracy of a predictor per input matrix: [{name: accuracy}, ...]. Each has
+    its own hyperparameter search on its training set, so no test instance has informed the C
+    and gamma it is tested with. Every input sees the same split, so the inputs' figures
+    compare pair by pair. A balanced test set is limited by the smallest category (60
+    instances -> 15 each), so one split's figure moves by several points; the spread over
+    splits says how much (learn_affordances runs `config.resplits` of them)."""
     cfg = config
     class_weight = "balanced" if cfg.balance == "class_weight" else None
     out = []

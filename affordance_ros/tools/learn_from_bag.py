@@ -154,6 +154,8 @@ def run_phase1(bag, out: Path, settings: Phase1Settings, summary: dict) -> None:
 
 
 def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) -> None:
+    from affordance_ros.core.affordance_learning import resplit_note
+
     stats = OrderStats()
     log(f"Phase II: collecting {', '.join(PHASE2_TOPICS)}")
     res = rebuild_relations(read(bag, PHASE2_TOPICS, "Phase II", stats), out,
@@ -163,8 +165,6 @@ def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) ->
     s = {"instances": res.instances, "rejected": res.rejected,
          "duplicate_trials": res.duplicate_trials}
     summary["phase2"] = s
-    from affordance_ros.core.affordance_learning import resplit_note
-
     if res.instances == 0:
         raise OfflineError("no relation instances in the recording: nothing to learn")
     log("learning: effect categories (Algorithm 2) and the effect predictor ...")

@@ -72,7 +72,11 @@ def test_predictor_accuracy_and_balanced_split(learned):
 
 
 def test_resplits_reevaluate_on_other_balanced_splits(learned, tmp_path):
-    from affordance_ros.core.affordance_learning import resplit_accuracies
+    from affordance_ros.core.affordance_learning import (
+        perfect_inputs,
+        predictor_inputs,
+        split_accuracies,
+    )
     from affordance_ros.tools.report import phase2_headline
 
     ds, result = learned
@@ -82,7 +86,10 @@ def test_resplits_reevaluate_on_other_balanced_splits(learned, tmp_path):
     computed = [r["computed"] for r in rows]
     assert len(set(computed)) > 1  # other test sets, not the first split again
     assert all(abs(a - result.computed.test_balanced_accuracy) < 0.15 for a in computed)
-    assert resplit_accuracies(result, ds, repeats=1) == rows[:1]  # seeded, same splits
+    again = split_accuracies(result.clustering.labels_, {"computed": predictor_inputs(ds),
+                                                         "perfect": perfect_inputs(ds)},
+                             SMALL, repeats=1)
+    assert again == rows[:1]  # seeded, same splits
     assert result.model.training["resplit_balanced_accuracy"] == rows
     tm = result.timings  # evaluation only: not part of the learning stage
     assert "resplits_s" in tm
