@@ -75,7 +75,9 @@ class Execution:
         self.reflex = reflex
         self.start = start
         self.handle = handle
-        self.phase = None
+        # "" until the first tick names the phase: a cancel can arrive before it, and a
+        # BehaviorEvent string field given None aborts the process in the C conversion
+        self.phase = ""
         self.last_touch = TouchState.OFF
         self.sent_targets = None  # the hand setpoints last published
         self.done = Future()  # resolved with the action result by MotionController.finish
@@ -360,7 +362,9 @@ class MotionController(Node):
             self.hold_arm()
             if ex.handle.is_active:
                 ex.handle.canceled()
-            result.success, result.summary = False, f"canceled in phase {ex.phase}"
+            result.success = False
+            result.summary = (f"canceled in phase {ex.phase}" if ex.phase
+                              else "canceled before its first phase")
             self.publish_event(ex, BehaviorEvent.CANCELED, ex.phase, detail=result.summary)
         else:
             ex.handle.succeed()
