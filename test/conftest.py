@@ -31,6 +31,17 @@ def pytest_configure(config):
     os.environ["ROS_DOMAIN_ID"] = str(_session_domain.__enter__())
 
 
+def pytest_collection_modifyitems(config, items):
+    # With pytest-xdist (`-n 2 --dist loadgroup`) every test of the shared smoke pipeline run
+    # goes to one worker, so the run is made once, not once per worker.
+    # The first of them makes the run inside its own setup, so pytest-timeout's limit (which
+    # covers setup) must leave room for it.
+    for item in items:
+        if "smoke_pipeline" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("smoke_pipeline"))
+            item.add_marker(pytest.mark.timeout(SMOKE_TIMEOUT + 300))
+
+
 def pytest_unconfigure(config):
     if _session_domain is not None:
         _session_domain.__exit__(None, None, None)
@@ -85,3 +96,55 @@ def share_dir():
     from affordance_ros.tools.ros2run import package_prefix
 
     return package_prefix("affordance_ros") / "share" / "affordance_ros"
+
+
+# The main command's smallest preset, run once per test session and shared by the tests that
+# check what it produced (end to end, Phase I graph vs batch, offline Phase I from its
+# recording, the hardware swap with its primitives and model): one real-time Phase I through
+# the graph instead of one per test.
+SMOKE_SEED = 551
+SMOKE_TIMEOUT = 1200  # [s] the run takes about 6 minutes here, twice that on a loaded machine
+
+
+@pytest.fixture(scope="session")
+def smoke_pipeline(tmp_path_factory):
+    """`python -m affordance_ros.tools.pipeline --preset smoke --seed 551`, every node a real
+    process. Returns (output folder, exit code, console log); each user asserts the exit code
+    so a failed run shows its log in every test that depends on it."""
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    out = tmp_path_factory.mktemp("pipeline") / "smoke"
+    log_file = out.parent / "pipeline.log"
+    with open(log_file, "w+") as log:
+        proc = subprocess.Popen([sys.executable, "-m", "affordance_ros.tools.pipeline",
+                                 "--preset", "smoke", "--seed", str(SMOKE_SEED), "--output",
+                                 str(out)], env=dict(os.environ), stdout=log,
+                                stderr=subprocess.STDOUT)
+        try:
+            proc.wait(timeout=SMOKE_TIMEOUT)
+        except subprocess.TimeoutExpired:  # SIGTERM: the pipeline stops its nodes first
+            proc.terminate()
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    return SimpleNamespace(out=out, returncode=proc.returncode, log=log_file.read_text(),
+                           seed=SMOKE_SEED)
+
+
+@pytest.fixture(scope="session")
+def phase1_batch_run(tmp_path_factory):
+    """A Phase I batch on the PyBullet cell, once per session, as `python -m
+    affordance_ros.tools.phase1_batch` writes it (executions.jsonl, primitives.json, Table I,
+    Figure 5): seed 1, 80 open + 30 clenched swings, the reflex disabled in 40 % of them (a
+    smaller run than the paper's 300 + 100, so release stays frequent enough)."""
+    from affordance_ros.tools.phase1_batch import main
+
+    out = tmp_path_factory.mktemp("phase1_batch")
+    assert main(["--output", str(out), "--seed", "1", "--open-trials", "80",
+                 "--clenched-trials", "30", "--reflex-disable-probability", "0.4",
+                 "--workers", "2", "--no-progress"]) == 0
+    return out

@@ -1,5 +1,5 @@
-"""The run report, built from small real outputs: a tiny Phase I batch (PyBullet), a small
-Phase II learning run on the toy world, a rendered range-image figure."""
+"""The run report, built from small real outputs: the session's Phase I batch (PyBullet), a
+small Phase II learning run on the toy world, a rendered range-image figure."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ pytestmark = pytest.mark.sim
 
 
 @pytest.fixture(scope="module")
-def outputs(tmp_path_factory):
+def outputs(tmp_path_factory, phase1_batch_run):
     from affordance_ros.core.affordance_learning import (
         LearningConfig,
         learn_affordances,
@@ -22,12 +22,9 @@ def outputs(tmp_path_factory):
     )
     from affordance_ros.core.scene_figure import demo_scene_figure
     from affordance_ros.core.synthetic_relations import generate_dataset
-    from affordance_ros.tools.phase1_batch import main as phase1_main
 
     root = tmp_path_factory.mktemp("run")
-    p1 = root / "phase1"
-    assert phase1_main(["--output", str(p1), "--open-trials", "14", "--clenched-trials", "4",
-                        "--workers", "2", "--no-progress", "--seed", "0"]) == 0
+    p1 = phase1_batch_run
     p2 = root / "phase2"
     learned = learn_affordances(generate_dataset(500, seed=3), LearningConfig(
         n_train=300, n_test=90, n_opt=2, learning_curve=(60, 150, 300), n_jobs=1))

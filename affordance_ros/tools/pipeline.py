@@ -18,8 +18,9 @@ recording the session to MCAP from start to end):
 4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
 
 Presets (graph trials take real time: ~9 Phase I executions/min, ~6 Phase II trials/min):
-quick (~12 min here), default (~20 min), paper (the paper's sizes: Phase I 300+100 and Phase II
-2000/400/400 in batch mode, a few graph trials of each; about an hour).
+smoke (the test suite's: every stage on the fewest trials, ~5 min here), quick (~12 min),
+default (~20 min), paper (the paper's sizes: Phase I 300+100 and Phase II 2000/400/400 in batch
+mode, a few graph trials of each; about an hour).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import signal
 import sys
 import time
 from dataclasses import asdict, replace
@@ -34,7 +36,16 @@ from pathlib import Path
 
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
-    # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks
+    # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks, and
+    # affordance_learner settings that differ from config/affordance_learner.yaml
+    # (smoke: every stage and node on the fewest trials that still give a grasp and two
+    # predictable categories, for the test suite; its categories are not the paper's. With
+    # --seed 551 its 12 open swings hold 6 slow grasps and 5 fast hits, and a lower
+    # predictability bar (0.6) keeps two or more categories from 100 trials on)
+    "smoke": dict(p1_graph=(12, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=150,
+                  p2_graph=2, checks=2,
+                  learning={"accuracy_threshold": 0.6, "resplits": 0, "perfect_baseline": False,
+                            "learning_curve": [100]}),
     # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,
     # V 0.09 m/s, that seed 0's graph executions give; 350 left one. 17 open swings hold 4
     # clean slow grasps: with 10 the grasp group had 2 plus a raced V 0.31 swing, and the
@@ -47,8 +58,10 @@ PRESETS = {
                   p2_graph=10, checks=5),
 }
 SIM_TIME = {"use_sim_time": True}
+# Not recorded: the camera streams (~40 MB a minute; camera_info alone replays nothing, and a
+# subscriber to it would make sim_bridge render during Phase I), parameter events, rosout.
 EXCLUDE_TOPICS = ["^/perception/debug_image$", "^/parameter_events$", "^/camera/depth/image$",
-                  "^/camera/confidence$", "^/rosout$"]
+                  "^/camera/confidence$", "^/camera/camera_info$", "^/rosout$"]
 
 
 def log(msg: str) -> None:
@@ -94,27 +107,30 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
     nodes: list[NodeProcess] = []
     t_start = time.monotonic()
     with isolated_domain() as domain:
-        def launch(exe, params=None, config=True):
+        def launch(exe, params=None, config=True, log_name=None):
             node = NodeProcess(exe, domain_id=domain,
                                params_files=[config_file(exe)] if config else [],
-                               parameters=params or {}, log_dir=dirs["logs"] / exe).start()
+                               parameters=params or {},
+                               log_dir=dirs["logs"] / (log_name or exe)).start()
             nodes.append(node)
             return node
 
         try:
             with Stage("start the graph", timings):
+                # queue_depth: ~20 s of slack at 240 Hz, so a recorder starved by a busy
+                # machine catches up instead of dropping samples
                 launch("session_recorder", {"output_dir": str(out), "bag_name": "session",
-                                            "exclude": EXCLUDE_TOPICS})
+                                            "exclude": EXCLUDE_TOPICS, "queue_depth": 5000})
                 launch("sim_bridge", {"real_time_factor": 1.0, "camera_rate": 5.0,
                                       "seed": seed})
                 launch("tactile_preprocessor", SIM_TIME)
-                launch("range_features", SIM_TIME)
                 launch("motion_controller", SIM_TIME)
                 launch("primitive_discovery", {**SIM_TIME, "output_dir": str(dirs["phase1"])})
                 launch("affordance_learner", {
                     "dataset_path": str(dirs["explorer"] / "relations.jsonl"),
                     "model_output_path": str(dirs["phase2"] / "model.npz"),
-                    "report_dir": str(dirs["phase2"]), "learning.seed": seed})
+                    "report_dir": str(dirs["phase2"]), "learning.seed": seed,
+                    **{f"learning.{k}": v for k, v in p.get("learning", {}).items()}})
                 time.sleep(2.0)
                 for n in nodes:
                     n.assert_alive()
@@ -129,7 +145,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                         raise RuntimeError("Phase I batch failed")
 
             with Stage("Phase I through the graph", timings):
-                explorer = launch("explorer", {
+                explorer = launch("explorer", log_name="explorer-phase1", params={
                     "run": "phase1", "output_dir": str(dirs["explorer"]), "phase1.seed": seed,
                     "phase1.open_trials": p["p1_graph"][0],
                     "phase1.clenched_trials": p["p1_graph"][1]})
@@ -143,6 +159,11 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 f"(V {grasp.parent_speed_median:.3f} m/s)")
 
             with Stage("Phase II batch", timings):
+                # Perception starts with Phase II: sim_bridge renders only for subscribers,
+                # and a render stalls its physics loop for ~130 steps' time, which delays
+                # the reflex's tactile samples and makes Phase I's graph physics differ from
+                # the batch mode's.
+                launch("range_features", SIM_TIME)
                 # The idle graph streams at 240 Hz (~2 cores in Python callbacks): pause the
                 # simulation, hence every stream, while the batch workers run.
                 pause(domain, True)
@@ -159,7 +180,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                            "check.count": p["checks"]}
             with Stage("Phase II through the graph", timings):
                 explorer = launch("explorer", {"run": "phase2", "train_after_phase2": False,
-                                               **explorer_p2})
+                                               **explorer_p2}, log_name="explorer-phase2")
                 explorer.wait(timeout=7200)
                 _explorer_ok(dirs["explorer"])
                 timings["phase2_graph_trials"] = p["p2_graph"]
@@ -172,13 +193,18 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 finally:
                     pause(domain, False)
             with Stage("live predict_effect checks", timings):
-                explorer = launch("explorer", {"run": "check", **explorer_p2})
+                explorer = launch("explorer", {"run": "check", **explorer_p2},
+                                  log_name="explorer-check")
                 explorer.wait(timeout=3600)
                 _explorer_ok(dirs["explorer"])
         except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
             log(f"FAILED: {exc}")
             _stop(nodes)
             return 1
+        except BaseException:  # Ctrl-C, SIGTERM (see main), a timeout: no node left running
+            log("interrupted: stopping the graph")
+            _stop(nodes)
+            raise
         with Stage("stop the graph", timings):
             problems = _stop(nodes)
     timings["total"] = round(time.monotonic() - t_start, 1)
@@ -297,7 +323,18 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     out = Path(args.output or f"output/{args.preset}")
-    return run(args.preset, out, args.seed, args.workers)
+    # The nodes run in their own sessions (a terminal's Ctrl-C reaches them through us): a
+    # SIGTERM ends the run as Ctrl-C does, stopping them, instead of leaving them running.
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return run(args.preset, out, args.seed, args.workers)
+    except KeyboardInterrupt:
+        log("stopped")
+        return 130
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -214,13 +214,15 @@ TABLE_I_OPEN = {  # (initial, final, reflex, direction) of the paper's open-hand
 }
 
 
-def test_batch_phase1_discovers_the_table_i_signatures(tmp_path):
-    """A smaller run than the default (80 open + 30 clenched instead of 300 + 100, so the
-    reflex is disabled in more trials to keep release frequent enough) on the PyBullet cell."""
-    cfg = Phase1Config(seed=1, open_trials=80, clenched_trials=30,
-                       reflex_disable_probability=0.4)
-    run_phase1_batch(cfg, tmp_path / "ex.jsonl", workers=2)
-    prims = discover_primitives(load_phase1_dataset(tmp_path / "ex.jsonl").executions())
+@pytest.mark.sim
+def test_batch_phase1_discovers_the_table_i_signatures(phase1_batch_run):
+    """The session's Phase I batch (80 open + 30 clenched instead of 300 + 100, the reflex
+    disabled in more trials to keep release frequent enough) on the PyBullet cell."""
+    ds = load_phase1_dataset(phase1_batch_run / "executions.jsonl")
+    assert ds.config == Phase1Config(seed=1, open_trials=80, clenched_trials=30,
+                                     reflex_disable_probability=0.4)
+    assert len(ds.records) == 110
+    prims = discover_primitives(ds.executions())
     found = {(p.initial_touch, p.final_touch, p.reflex, p.direction): p
              for p in prims if p.hand_state == "open"}
     missing = {k: v for k, v in TABLE_I_OPEN.items() if v not in found}

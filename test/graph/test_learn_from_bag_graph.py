@@ -1,6 +1,6 @@
 """Learning offline from a recording (tools.learn_from_bag, core.offline) against the live graph:
-a recorded short Phase I run gives the live primitives and executions again, and recorded
-/relation_instances give the relation dataset back exactly and a learned model."""
+the smoke pipeline's session recording gives its live Phase I primitives and executions again,
+and recorded /relation_instances give the relation dataset back exactly and a learned model."""
 
 from __future__ import annotations
 
@@ -11,12 +11,6 @@ import pytest
 
 pytestmark = pytest.mark.graph
 
-SIM_TIME = {"use_sim_time": True}
-# Seed 7, 8 open + 3 clenched: slow and fast swings, reflex disabled in some; the batch mode
-# finds 8 primitives on these trials (grasp, carry and hit among them).
-PHASE1 = {"seed": 7, "open_trials": 8, "clenched_trials": 3}
-# what primitive_discovery listens to, and what it published (the live result)
-PHASE1_TOPICS = ["/tactile/signal", "/hand/state", "/behaviors/events", "/behaviors/primitives"]
 
 
 def key(p):
@@ -40,47 +34,26 @@ def learn_from_bag(*args) -> int:
 
 
 @pytest.mark.sim
-def test_offline_phase1_from_a_recording_gives_the_live_primitives(launch, probe, share_dir,
+def test_offline_phase1_from_a_recording_gives_the_live_primitives(smoke_pipeline, share_dir,
                                                                    tmp_path, capsys):
-    from affordance_interfaces.msg import BehaviorPrimitiveArray
+    """The smoke pipeline's session recording (Phase I and Phase II through the graph, every
+    stream but the images) against what its live primitive_discovery stored and published."""
     from affordance_ros.core.discovery import load_primitives
     from affordance_ros.core.phase1 import load_phase1_dataset
-    from affordance_ros.nodes.common import latched_qos
-    from affordance_ros.nodes.conversions import primitive_from_msg
+    from affordance_ros.tools.pipeline import PRESETS
 
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    run = smoke_pipeline.out
     config = share_dir / "config"
-    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
-           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
-           parameters=SIM_TIME)
-    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
-           parameters=SIM_TIME)
-    discovery = launch("primitive_discovery",
-                       params_files=[config / "primitive_discovery.yaml"],
-                       parameters={**SIM_TIME, "output_dir": str(tmp_path / "live")})
-    published = probe.collect(BehaviorPrimitiveArray, "/behaviors/primitives", latched_qos())
-    probe.wait_matched(published, timeout=20.0)
-    rec = recorder(launch, tmp_path, "phase1", PHASE1_TOPICS)
-    wait_recording(probe, rec, PHASE1_TOPICS)
-    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
-                      parameters={"output_dir": str(tmp_path / "explorer"),
-                                  **{f"phase1.{k}": v for k, v in PHASE1.items()}})
-    explorer.wait(timeout=400.0)
-    assert "Phase I done" in explorer.output(), explorer.output()[-3000:]
-    probe.wait_until(lambda: len(published) >= 1, 20.0, "/behaviors/primitives")
-    probe.spin_for(1.0)  # the recorder gets the primitives too
-    rec.stop()  # SIGINT: the bag is finished cleanly
-    assert (tmp_path / "phase1" / "metadata.yaml").exists(), rec.output()[-2000:]
-
-    live = [primitive_from_msg(m) for m in published[-1].primitives]
-    live_ds = load_phase1_dataset(tmp_path / "live" / "executions.jsonl")
-    n = PHASE1["open_trials"] + PHASE1["clenched_trials"]
-    assert len(live_ds.records) == n, discovery.output()[-3000:]
+    live = load_primitives(run / "phase1" / "primitives.json")
+    live_ds = load_phase1_dataset(run / "phase1" / "executions.jsonl")
+    n = sum(PRESETS["smoke"]["p1_graph"])
+    assert len(live_ds.records) == n
     assert len(live) >= 4
 
     # --- offline, from the bag only
     out = tmp_path / "offline"
-    assert learn_from_bag(tmp_path / "phase1", "--output", out, "--phase1",
+    assert learn_from_bag(run / "session", "--output", out, "--phase1",
                           "--discovery-config", config / "primitive_discovery.yaml") == 0
     log = capsys.readouterr().out
     assert "discovered" in log and "offline signatures equal" in log, log[-3000:]
@@ -107,14 +80,14 @@ def test_offline_phase1_from_a_recording_gives_the_live_primitives(launch, probe
         for field in ("initial_velocity", "final_velocity", "parent_speed"):
             np.testing.assert_allclose(getattr(p, field), getattr(q, field), rtol=0, atol=1e-9)
     assert (out / "phase1" / "table_i.md").read_text().count("| grasp |") == \
-        (tmp_path / "live" / "table_i.md").read_text().count("| grasp |")
+        (run / "phase1" / "table_i.md").read_text().count("| grasp |")
     assert (out / "phase1" / "figure5_open.png").stat().st_size > 10_000
     summary = json.loads((out / "summary.json").read_text())["phase1"]
     assert summary["executions"] == n and not summary["dropped"]
     assert summary["live_comparison"]["max_quartile_difference"] <= 1e-9
 
     # a second run refuses to append to the first one's dataset
-    assert learn_from_bag(tmp_path / "phase1", "--output", out, "--phase1") == 1
+    assert learn_from_bag(run / "session", "--output", out, "--phase1") == 1
     assert "exists" in capsys.readouterr().out
 
 

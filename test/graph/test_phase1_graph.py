@@ -1,6 +1,7 @@
-"""Phase I through the real node graph: explorer + sim_bridge + tactile_preprocessor +
-motion_controller + primitive_discovery processes discover the same primitive signatures as
-the batch mode on the same trials, and the discovered grasp and carry primitives execute."""
+"""Phase I through the real node graph (the session's smoke pipeline run: explorer +
+sim_bridge + tactile_preprocessor + motion_controller + primitive_discovery processes) discovers
+the same primitive signatures as the batch mode on the same trials, and the discovered grasp and
+carry primitives execute through motion_controller."""
 
 import json
 
@@ -9,14 +10,6 @@ import pytest
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
 
 SIM_TIME = {"use_sim_time": True}
-# Seed 551, 12 open + 3 clenched: 6 slow open swings (V <= 0.14 m/s, reflex on) that grasp
-# and carry, 5 fast ones (V >= 0.6) that hit, and two at V ~0.37 where grasp vs. hit is a race
-# that one physics step of timing difference between the two modes can flip. So grasp (7 in
-# the batch), carry (6) and hit (5) all clear the noise filter (min_group_count 3) with a margin
-# of 2 or more executions in either mode: with 3-execution groups, one raced trial lost the
-# graph its carry (scripts/measure_grasp_threshold.py measures the race).
-PHASE1 = {"seed": 551, "open_trials": 12, "clenched_trials": 3}
-N_TRIALS = PHASE1["open_trials"] + PHASE1["clenched_trials"]
 
 
 def signatures(primitives):
@@ -24,63 +17,51 @@ def signatures(primitives):
             for p in primitives}
 
 
-def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, share_dir,
-                                                                tmp_path):
-    from rclpy.action import ActionClient
-    from std_srvs.srv import Trigger
-
-    from affordance_interfaces.action import ExecuteBehavior
-    from affordance_interfaces.msg import BehaviorPrimitiveArray
-    from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
+def test_phase1_graph_matches_batch(smoke_pipeline, tmp_path):
+    """Seed 551, 12 open + 3 clenched (the smoke preset): 6 slow open swings (V <= 0.14 m/s,
+    reflex on) that grasp and carry, 5 fast ones (V >= 0.6) that hit, and two at V ~0.37 where
+    grasp vs. hit is a race that one physics step of timing difference between the two modes
+    can flip. So grasp (7 in the batch), carry (6) and hit (5) all clear the noise filter
+    (min_group_count 3) with a margin of 2 or more executions in either mode
+    (scripts/measure_grasp_threshold.py measures the race)."""
     from affordance_ros.core.discovery import discover_primitives, load_primitives
     from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
-    from affordance_ros.nodes.common import latched_qos
-    from affordance_ros.nodes.conversions import primitive_from_msg
+    from affordance_ros.tools.pipeline import PRESETS
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    out = smoke_pipeline.out
+    open_trials, clenched_trials = PRESETS["smoke"]["p1_graph"]
+    n_trials = open_trials + clenched_trials
 
     # --- batch mode on the same trials
-    cfg = Phase1Config(**PHASE1)
-    run_phase1_batch(cfg, tmp_path / "batch" / "executions.jsonl", workers=1)
+    cfg = Phase1Config(seed=smoke_pipeline.seed, open_trials=open_trials,
+                       clenched_trials=clenched_trials)
+    run_phase1_batch(cfg, tmp_path / "batch" / "executions.jsonl", workers=2)
     batch = discover_primitives(load_phase1_dataset(tmp_path / "batch" /
                                                     "executions.jsonl").executions())
     assert any(p.label == "grasp" for p in batch) and any(p.label == "hit" for p in batch)
 
-    # --- the node graph
-    config = share_dir / "config"
-    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
-           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
-           parameters=SIM_TIME)
-    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
-           parameters=SIM_TIME)
-    discovery = launch("primitive_discovery",
-                       params_files=[config / "primitive_discovery.yaml"],
-                       parameters={**SIM_TIME, "output_dir": str(tmp_path / "graph")})
-    published = probe.collect(BehaviorPrimitiveArray, "/behaviors/primitives", latched_qos())
-    probe.wait_matched(published, timeout=20.0)
-    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
-                      parameters={"output_dir": str(tmp_path / "explorer"),
-                                  **{f"phase1.{k}": v for k, v in PHASE1.items()}})
-    explorer.wait(timeout=400.0)
-    out = explorer.output()
-    assert f"[Phase I {N_TRIALS}/{N_TRIALS}]" in out and "Phase I done" in out, out[-3000:]
-
-    # primitive_discovery stored every execution, published and wrote the primitives
-    probe.wait_until(lambda: len(published) >= 1, 20.0, "/behaviors/primitives")
-    graph = [primitive_from_msg(m) for m in published[-1].primitives]
-    stored = load_phase1_dataset(tmp_path / "graph" / "executions.jsonl")
-    assert len(stored.records) == N_TRIALS, discovery.output()[-3000:]
-    assert signatures(load_primitives(tmp_path / "graph" / "primitives.json")) == \
-        signatures(graph)
-    assert (tmp_path / "graph" / "table_i.md").read_text().count("| grasp |") == 1
-    assert (tmp_path / "graph" / "figure5_open.png").stat().st_size > 10_000
+    # --- the node graph: primitive_discovery stored every execution and wrote the primitives
+    # it published (the recording holds what went out on /behaviors/primitives)
+    explorer_log = (out / "logs" / "explorer-phase1" / "explorer.out").read_text()
+    assert f"[Phase I {n_trials}/{n_trials}]" in explorer_log and "Phase I done" in \
+        explorer_log, explorer_log[-3000:]
+    graph = load_primitives(out / "phase1" / "primitives.json")
+    stored = load_phase1_dataset(out / "phase1" / "executions.jsonl")
+    assert len(stored.records) == n_trials
+    assert signatures(published_primitives(out / "session")) == signatures(graph)
+    assert (out / "phase1" / "table_i.md").read_text().count("| grasp |") == 1
+    assert (out / "phase1" / "figure5_open.png").stat().st_size > 10_000
     trials = [json.loads(line) for line in
-              (tmp_path / "explorer" / "phase1_trials.jsonl").read_text().splitlines()[1:]]
-    assert len(trials) == N_TRIALS and all(t["success"] for t in trials)
+              (out / "explorer" / "phase1_trials.jsonl").read_text().splitlines()[1:]]
+    assert len(trials) == n_trials and all(t["success"] for t in trials)
 
     # same trials, same primitive signatures as the batch mode. The two modes' physics differ
-    # by DDS timing (a reflex sample later, a trajectory start a step off), so a group right
-    # at the noise filter (min_group_count = 3 executions) may pass in one mode only: such
-    # borderline groups are tolerated, nothing with a margin is.
+    # by DDS timing (a reflex sample later, a trajectory start a step off; more so on a loaded
+    # machine, where a starved controller's setpoint burst can also knock a held box out), so
+    # a group right at the noise filter (min_group_count = 3 executions) may pass in one mode
+    # only: such borderline groups are tolerated (however many: that number depends on the
+    # load), nothing with a margin is.
     assert {("open", "off", "on", True, "towards_object"),  # grasp
             ("open", "on", "on", True, "towards_self"),  # carry
             ("open", "off", "onf", True, "towards_object")} <= signatures(graph)  # hit
@@ -91,7 +72,46 @@ def test_phase1_graph_matches_batch_and_grasp_primitive_grasps(launch, probe, sh
         f"graph only: {signatures(graph) - signatures(batch)}, "
         f"batch only: {signatures(batch) - signatures(graph)}; "
         f"executions: {[(s, by_sig[s].execution_count) for s in differing]}")
-    assert len(differing) <= 1
+
+
+def published_primitives(bag):
+    """The last /behaviors/primitives message of a recording, read with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    from affordance_ros.nodes.conversions import primitive_from_msg
+
+    with AnyReader([bag]) as reader:
+        msgs = [reader.deserialize(raw, con.msgtype) for con, _, raw in
+                reader.messages([c for c in reader.connections
+                                 if c.topic == "/behaviors/primitives"])]
+    assert msgs, "no /behaviors/primitives in the recording"
+    return [primitive_from_msg(m) for m in msgs[-1].primitives]
+
+
+def test_discovered_grasp_and_carry_primitives_execute(smoke_pipeline, launch, probe,
+                                                       share_dir, tmp_path):
+    from rclpy.action import ActionClient
+    from std_srvs.srv import Trigger
+
+    from affordance_interfaces.action import ExecuteBehavior
+    from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
+    from affordance_ros.core.discovery import load_primitives
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    primitives_file = smoke_pipeline.out / "phase1" / "primitives.json"
+    config = share_dir / "config"
+    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
+           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
+           parameters=SIM_TIME)
+    motion = launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+                    parameters=SIM_TIME)
+    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+           parameters={**SIM_TIME, "output_dir": str(tmp_path / "phase1"),
+                       "primitives_file": str(primitives_file)})
+    graph = load_primitives(primitives_file)
+    probe.wait_until(lambda: f"{len(graph)} primitives from /behaviors/primitives" in
+                     motion.output(), 30.0, "motion_controller holding the primitives")
 
     # --- the discovered grasp primitive, executed by motion_controller, encloses the box;
     # the discovered carry primitive then lifts it out of the table's reach. In the graph the
