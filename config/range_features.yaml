@@ -60,3 +60,13 @@ range_features:
     publish_debug_image: true      # /perception/debug_image (bgr8), only while subscribed
     warning_throttle_sec: 5.0      # malformed or incomplete frames: one warning per period
     sync_queue_size: 10            # incomplete depth/confidence/camera_info stamps kept
+    # robot self-filter (core.robot_self_filter): pixels whose depth lies on one of the robot's
+    # links (URDF collision shapes posed by /joint_states, projected with camera_info and
+    # /camera/pose) are treated as no return before Algorithm 1
+    self_filter: true
+    robot_description: ''          # URDF XML or a file path; '' = this package's urdf/cell.urdf
+    self_filter_padding: 0.02      # [m] link shapes inflated by this on every side
+    self_filter_depth_margin: 0.02 # [m] returns this far in front of an inflated link count too
+    joint_state_tolerance: 0.02    # [s] nearest /joint_states farther from the image stamp: drop
+    joint_state_history: 2.0       # [s] of /joint_states kept for the stamp matching
+    drop_without_joint_states: false  # no /joint_states at all: false = publish unfiltered

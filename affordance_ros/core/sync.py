@@ -1,10 +1,13 @@
-"""Exact-stamp matching of several streams (depth + confidence + camera_info of one frame).
+"""Stamp matching: exact-stamp sets of several streams (depth + confidence + camera_info of one
+frame), and the joint-state sample nearest to a camera frame's stamp.
 
 ROS-free stand-in for message_filters' exact-time policy (message_filters is not on PyPI).
 """
 
 from __future__ import annotations
 
+import bisect
+import math
 from collections import OrderedDict
 from collections.abc import Hashable, Sequence
 
@@ -51,3 +54,61 @@ class StampSynchronizer:
             if old_stamp == stamp:
                 return old_parts
             self._drop(old_stamp, old_parts)
+
+
+class JointStateHistory:
+    """The last `duration` seconds of joint-state samples, looked up by the stamp nearest to
+    another stream's stamp (a camera frame's), within a tolerance.
+
+    Stamps are seconds (float) on the joint states' clock; a sample is a {name: position}
+    mapping of every joint it named. Samples may arrive out of order; a sample with the same
+    stamp as a stored one replaces it."""
+
+    def __init__(self, duration: float = 2.0):
+        if not duration > 0:
+            raise ValueError("duration must be > 0")
+        self.duration = float(duration)
+        self._stamps: list[float] = []
+        self._samples: list[dict[str, float]] = []
+
+    def __len__(self) -> int:
+        return len(self._stamps)
+
+    @property
+    def newest(self) -> float | None:
+        """Stamp of the newest sample, None when empty."""
+        return self._stamps[-1] if self._stamps else None
+
+    def add(self, stamp: float, names: Sequence[str], positions: Sequence[float]) -> None:
+        """Store one sample. Raises ValueError (nothing stored) for names and positions of
+        different lengths, repeated names or non-finite positions or stamp."""
+        names, positions = list(names), [float(v) for v in positions]
+        if len(names) != len(positions):
+            raise ValueError(f"joint state has {len(names)} names but {len(positions)} "
+                             f"positions")
+        if len(set(names)) != len(names):
+            raise ValueError(f"joint state names repeat: {names}")
+        bad = [n for n, v in zip(names, positions) if not math.isfinite(v)]
+        if bad or not math.isfinite(stamp):
+            raise ValueError(f"joint state has non-finite positions for {bad}" if bad
+                             else f"joint state stamp {stamp} is not finite")
+        k = bisect.bisect_left(self._stamps, stamp)
+        sample = dict(zip(names, positions))
+        if k < len(self._stamps) and self._stamps[k] == stamp:
+            self._samples[k] = sample
+        else:
+            self._stamps.insert(k, stamp)
+            self._samples.insert(k, sample)
+        cut = bisect.bisect_left(self._stamps, self._stamps[-1] - self.duration)
+        if cut:
+            del self._stamps[:cut], self._samples[:cut]
+
+    def nearest(self, stamp: float) -> tuple[float, dict[str, float]] | None:
+        """(stamp offset sample - stamp [s], sample) of the sample nearest to `stamp`, or None
+        when empty."""
+        if not self._stamps:
+            return None
+        k = bisect.bisect_left(self._stamps, stamp)
+        best = min((i for i in (k - 1, k) if 0 <= i < len(self._stamps)),
+                   key=lambda i: abs(self._stamps[i] - stamp))
+        return self._stamps[best] - stamp, self._samples[best]

@@ -4,16 +4,26 @@ and a colour debug image. Thin adapter around core.perception.RangeFeatureExtrac
 With `use_camera_pose` the latched /camera/pose (camera optical frame in the world) puts the
 region of interest on the table in world coordinates; until it arrives (or without it) the
 extractor uses its camera-frame box and fits the table plane.
+
+With `self_filter` the robot's own links are masked first (core.robot_self_filter): the URDF's
+collision shapes, posed by the /joint_states sample nearest to the image stamp (within
+`joint_state_tolerance`) through the motion controller's forward kinematics, projected with
+camera_info and /camera/pose. A frame newer than every joint state waits for the next one. No
+joint state ever received: frames go out unfiltered (a camera-only graph, e.g. a replay), with
+a throttled warning, or are dropped with `drop_without_joint_states`; joint states received
+but none within the tolerance of the image stamp: the frame is dropped (throttled warning).
 """
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from affordance_interfaces.msg import ObjectArray, ObjectFeatures, SurfaceFeatures
 from affordance_ros.core.perception import (
@@ -22,8 +32,16 @@ from affordance_ros.core.perception import (
     RangeFeaturesConfig,
     debug_image,
 )
-from affordance_ros.core.sync import StampSynchronizer
-from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
+from affordance_ros.core.perception.self_filter import SelfFilterConfig, URDFGeometryError
+from affordance_ros.core.robot_self_filter import RobotSelfFilter
+from affordance_ros.core.sync import JointStateHistory, StampSynchronizer
+from affordance_ros.nodes.common import (
+    declare_config,
+    latched_qos,
+    run_node,
+    stamp_to_sec,
+    stream_qos,
+)
 from affordance_ros.nodes.conversions import (
     ConversionError,
     camera_info_intrinsics,
@@ -41,7 +59,35 @@ class RangeFeatures(Node):
         self.publish_debug = p("publish_debug_image", True).value
         self.warn_period = float(p("warning_throttle_sec", 5.0).value)
         queue = p("sync_queue_size", 10).value
+
+        def described(name, default, text):
+            return p(name, default, ParameterDescriptor(description=text)).value
+
+        self_filter = described(
+            "self_filter", True, "mask the robot's own links (URDF collision shapes posed by "
+            "/joint_states, projected with camera_info and /camera/pose) before Algorithm 1")
+        description = described(
+            "robot_description", "", "URDF XML text or a URDF file path for the self-filter; "
+            "'' = this package's urdf/cell.urdf")
+        filter_config = SelfFilterConfig(
+            padding=described("self_filter_padding", SelfFilterConfig.padding,
+                              "[m] link shapes inflated by this on every side"),
+            depth_margin=described("self_filter_depth_margin", SelfFilterConfig.depth_margin,
+                                   "[m] returns up to this far in front of an inflated link "
+                                   "still count as the link (depth noise)"))
+        self.js_tolerance = float(described(
+            "joint_state_tolerance", 0.02, "[s] the /joint_states sample used for a frame "
+            "must be this close to the image stamp, else the frame is dropped"))
+        history = float(described("joint_state_history", 2.0,
+                                  "[s] of /joint_states kept for matching image stamps"))
+        self.drop_without_js = bool(described(
+            "drop_without_joint_states", False, "true: drop frames while no /joint_states "
+            "has arrived at all; false: publish them unfiltered (a camera-only graph)"))
         self.extractor = RangeFeatureExtractor(config)
+        self.body = self._load_body(description, filter_config) if self_filter else None
+        self.joint_states = JointStateHistory(history)
+        self.pending = None  # (stamp, frame) newer than every joint state so far
+        self.filtered = self.unfiltered = self.dropped_stale = 0
         self.sync = StampSynchronizer(("depth", "confidence", "info"), queue,
                                       on_drop=self.on_incomplete_frame)
         self.camera_pose = None
@@ -54,21 +100,66 @@ class RangeFeatures(Node):
                                      ("confidence", "/camera/confidence", Image),
                                      ("info", "/camera/camera_info", CameraInfo)):
             self.create_subscription(msg_type, topic, self._make_callback(key), qos)
-        if self.use_camera_pose:
+        if self.use_camera_pose or self.body is not None:
             self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
                                      latched_qos())
+        if self.body is not None:
+            self.create_subscription(JointState, "/joint_states", self.on_joint_states,
+                                     stream_qos(100))
         self.get_logger().info(
             f"range features: confidence >= {config.confidence_threshold}, "
             f"min object {config.min_object_pixels} px, camera pose "
-            f"{'from /camera/pose' if self.use_camera_pose else 'not used'}")
+            f"{'from /camera/pose' if self.use_camera_pose else 'not used'}, self-filter "
+            + (f"on ({len(self.body.filter.shapes)} link shapes, padding "
+               f"{filter_config.padding} m)" if self.body is not None else "off"))
+
+    def _load_body(self, description: str, config: SelfFilterConfig):
+        """RobotSelfFilter from the URDF, or None (error logged) when it cannot be used."""
+        source = description
+        if not description:
+            from ament_index_python.packages import get_package_share_directory
+
+            source = Path(get_package_share_directory("affordance_ros")) / "urdf" / "cell.urdf"
+        try:
+            body = RobotSelfFilter(source, config, _package_mesh_resolver)
+        except (URDFGeometryError, ValueError, OSError) as exc:
+            self.get_logger().error(f"self-filter off: robot_description unusable: {exc}")
+            return None
+        for text in body.warnings:
+            self.get_logger().warning(f"self-filter: {text}")
+        return body
 
     def _make_callback(self, key):
         def callback(msg):
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             frame = self.sync.add(key, stamp, msg)
             if frame is not None:
-                self.on_frame(frame["depth"], frame["confidence"], frame["info"])
+                self.on_synced_frame(frame)
         return callback
+
+    def on_synced_frame(self, frame) -> None:
+        if self.pending is not None:  # a newer frame: the waiting one goes with what is there
+            waiting, self.pending = self.pending, None
+            self.on_frame(*waiting)
+        args = (frame["depth"], frame["confidence"], frame["info"])
+        newest = self.joint_states.newest
+        if self.body is not None and newest is not None \
+                and newest < stamp_to_sec(frame["depth"].header.stamp):
+            self.pending = args  # wait for the joint state of the image's time
+            return
+        self.on_frame(*args)
+
+    def on_joint_states(self, msg: JointState) -> None:
+        try:
+            self.joint_states.add(stamp_to_sec(msg.header.stamp), msg.name, msg.position)
+        except ValueError as exc:
+            self.get_logger().error(f"ignored /joint_states: {exc}",
+                                    throttle_duration_sec=self.warn_period)
+            return
+        if self.pending is not None and \
+                self.joint_states.newest >= stamp_to_sec(self.pending[0].header.stamp):
+            waiting, self.pending = self.pending, None
+            self.on_frame(*waiting)
 
     def on_incomplete_frame(self, stamp, missing) -> None:
         names = {"depth": "/camera/depth/image", "confidence": "/camera/confidence",
@@ -82,8 +173,48 @@ class RangeFeatures(Node):
         self.get_logger().info(f"camera pose from /camera/pose (frame {msg.header.frame_id})")
 
     def close(self) -> None:
-        self.get_logger().info(f"published objects for {self.frames} camera frames; dropped "
-                               f"{self.sync.dropped} incomplete frames")
+        self.get_logger().info(
+            f"published objects for {self.frames} camera frames; dropped "
+            f"{self.sync.dropped} incomplete frames"
+            + (f"; self-filter: {self.filtered} frames filtered, {self.unfiltered} without "
+               f"joint states, {self.dropped_stale} dropped (no joint state near the stamp)"
+               if self.body is not None else ""))
+        if self.body is not None:
+            self.body.close()
+
+    def _self_mask(self, depth, intrinsics, stamp: float):
+        """(go on, mask or None) for one frame; warnings say why a frame is unfiltered."""
+        if self.body is None:
+            return True, None
+        if self.camera_pose is None:
+            self._warn("self-filter: no /camera/pose yet, frame not filtered")
+            self.unfiltered += 1
+            return True, None
+        match = self.joint_states.nearest(stamp)
+        if match is None:
+            self.unfiltered += 1
+            if self.drop_without_js:
+                self._warn("dropped camera frame: no /joint_states received yet, the robot's "
+                           "links cannot be masked")
+                return False, None
+            self._warn("self-filter: no /joint_states received yet, frames go out unfiltered")
+            return True, None
+        offset, positions = match
+        if abs(offset) > self.js_tolerance:
+            self.dropped_stale += 1
+            self._warn(f"dropped camera frame at t={stamp:.3f} s: the nearest /joint_states "
+                       f"is {offset:+.3f} s away (joint_state_tolerance "
+                       f"{self.js_tolerance} s)")
+            return False, None
+        cfg = self.extractor.config
+        region = (cfg.roi_world_min, cfg.roi_world_max) if self.use_camera_pose else None
+        try:
+            m = self.body.mask(depth, intrinsics, self.camera_pose, positions, region)
+        except (ValueError, PerceptionInputError) as exc:
+            self._warn(f"dropped camera frame: self-filter: {exc}")
+            return False, None
+        self.filtered += 1
+        return True, m.mask
 
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=self.warn_period)
@@ -105,8 +236,14 @@ class RangeFeatures(Node):
         if self.use_camera_pose and self.camera_pose is None:
             self._warn("no /camera/pose yet: using the camera-frame region of interest")
         try:
+            self.extractor.validate(depth, confidence)
+            go_on, self_mask = self._self_mask(depth, intrinsics[:4],
+                                               stamp_to_sec(depth_msg.header.stamp))
+            if not go_on:
+                return
             result = self.extractor.process(depth, confidence, intrinsics[:4],
-                                            self.camera_pose if self.use_camera_pose else None)
+                                            self.camera_pose if self.use_camera_pose else None,
+                                            self_mask)
         except PerceptionInputError as exc:
             self._warn(f"dropped camera frame: {exc}")
             return
@@ -130,6 +267,14 @@ def object_msg(obj) -> ObjectFeatures:
         sm.normal_std.x, sm.normal_std.y, sm.normal_std.z = (float(v) for v in s.normal_std)
         msg.surfaces.append(sm)
     return msg
+
+
+def _package_mesh_resolver(uri: str) -> Path:
+    """package://<pkg>/<path> -> the file in that package's share directory (ament index)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    pkg, _, rest = uri[len("package://"):].partition("/")
+    return Path(get_package_share_directory(pkg)) / rest
 
 
 def main(args=None) -> int:

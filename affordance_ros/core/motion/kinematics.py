@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +27,24 @@ from affordance_ros.core.hand_model import ARM_JOINT_NAMES, PALM_FRAME
 from affordance_ros.core.sim.geometry import quaternion_angle, rotation_error
 
 __all__ = ["ArmKinematics", "IKResult"]
+
+
+def _frames(positions: np.ndarray, quaternions: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) homogeneous matrices of N poses: positions (N, 3), quaternions xyzw (N, 4)."""
+    x, y, z, w = quaternions.T
+    t = np.zeros((len(positions), 4, 4))
+    t[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    t[:, 0, 1] = 2 * (x * y - z * w)
+    t[:, 0, 2] = 2 * (x * z + y * w)
+    t[:, 1, 0] = 2 * (x * y + z * w)
+    t[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    t[:, 1, 2] = 2 * (y * z - x * w)
+    t[:, 2, 0] = 2 * (x * z - y * w)
+    t[:, 2, 1] = 2 * (y * z + x * w)
+    t[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    t[:, :3, 3] = positions
+    t[:, 3, 3] = 1.0
+    return t
 
 
 @dataclass(frozen=True)
@@ -97,6 +115,7 @@ class ArmKinematics:
         if tip_link not in self._link_index:
             raise ValueError(f"URDF lacks link {tip_link!r}")
         self._joints = [joint_index[n] for n in self.joint_names]
+        self._all_joints = joint_index  # every movable joint (arm and hand), by name
         self._tip = self._link_index[tip_link]
         self.lower = np.array([limits[n][0] for n in self.joint_names])
         self.upper = np.array([limits[n][1] for n in self.joint_names])
@@ -118,6 +137,7 @@ class ArmKinematics:
                            jointRanges=[u - lo for lo, u in zip(all_lo, all_hi)],
                            restPoses=rest_full)
         self._q_cache: np.ndarray | None = None
+        self._frame_links: list[str] | None = None  # link_frames' link order (lazy)
 
     @classmethod
     def from_sim_config(cls, config=None, **kwargs) -> ArmKinematics:
@@ -156,6 +176,11 @@ class ArmKinematics:
         return len(self.joint_names)
 
     @property
+    def movable_joint_names(self) -> tuple[str, ...]:
+        """Every non-fixed joint of the URDF (the chain's and others, e.g. the hand's)."""
+        return tuple(self._all_joints)
+
+    @property
     def link_names(self) -> tuple[str, ...]:
         return tuple(self._link_index)
 
@@ -184,15 +209,45 @@ class ArmKinematics:
         if name not in self._link_index:
             raise ValueError(f"unknown link {name!r}")
         li = self._link_index[name]
-        if li < 0:  # PyBullet reports the base's inertial frame; undo its local offset
-            com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
-            info = p.getDynamicsInfo(self.robot, -1, physicsClientId=self.client)
-            inv = p.invertTransform(info[3], info[4])
-            pos, orn = p.multiplyTransforms(com[0], com[1], inv[0], inv[1])
-            return np.array(pos), np.array(orn)
+        if li < 0:
+            return self._base_pose()
         s = p.getLinkState(self.robot, li, computeForwardKinematics=1,
                            physicsClientId=self.client)
         return np.array(s[4]), np.array(s[5])
+
+    def link_frames(self, positions: Mapping[str, float]) -> dict[str, np.ndarray]:
+        """4x4 frames (URDF base frame <- link frame) of every link, for joint positions [rad]
+        given by name: the arm's and any other movable joint of the URDF (the hand's). Joints
+        not given keep the model's last value (initially 0); unknown names raise ValueError."""
+        unknown = [n for n in positions if n not in self._all_joints]
+        if unknown:
+            raise ValueError(f"URDF lacks joints {unknown}")
+        c = self.client
+        if positions:
+            names = list(positions)
+            p.resetJointStatesMultiDof(self.robot, [self._all_joints[n] for n in names],
+                                       targetValues=[[float(positions[n])] for n in names],
+                                       physicsClientId=c)
+            self._q_cache = None  # the arm may have moved: _set must reset it next time
+        if self._frame_links is None:
+            self._frame_links = [n for n in self._link_index if self._link_index[n] >= 0]
+            self._frame_indices = [self._link_index[n] for n in self._frame_links]
+            self._root_link = p.getBodyInfo(self.robot, physicsClientId=c)[0].decode()
+            self._base_frame = _frames(*(np.array([v]) for v in self._base_pose()))[0]
+        states = p.getLinkStates(self.robot, self._frame_indices, computeForwardKinematics=1,
+                                 physicsClientId=c)
+        frames = _frames(np.array([s[4] for s in states]), np.array([s[5] for s in states]))
+        out = dict(zip(self._frame_links, frames))
+        out[self._root_link] = self._base_frame.copy()
+        return out
+
+    def _base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """PyBullet reports the base's inertial frame; undo its local offset."""
+        com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        info = p.getDynamicsInfo(self.robot, -1, physicsClientId=self.client)
+        inv = p.invertTransform(info[3], info[4])
+        pos, orn = p.multiplyTransforms(com[0], com[1], inv[0], inv[1])
+        return np.array(pos), np.array(orn)
 
     def jacobian(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """(linear (3, 7) [m/rad], angular (3, 7)) Jacobian of the tip frame origin at q."""

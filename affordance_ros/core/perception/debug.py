@@ -25,6 +25,9 @@ def _make_palette() -> np.ndarray:
 
 _PALETTE = _make_palette()
 
+SELF_MASK_COLOR = (255, 0, 255)
+"""BGR magenta: pixels the robot self-filter masked (the robot's own links)."""
+
 
 def surface_color(object_index: int, surface_index: int | None) -> tuple[int, int, int]:
     """BGR colour of surface `surface_index` (0..2, None = no surface) of the
@@ -36,8 +39,9 @@ def surface_color(object_index: int, surface_index: int | None) -> tuple[int, in
 def debug_image(result: PerceptionResult, depth_range: tuple[float, float] | None = None
                 ) -> np.ndarray:
     """uint8 (H, W, 3) **BGR** image: background grey from depth (near = bright; NaN and
-    low-confidence/outside-ROI pixels darker), table pixels slightly blue, object pixels
-    coloured by object and surface (see surface_color)."""
+    low-confidence/outside-ROI pixels darker), table pixels slightly blue, pixels of the
+    robot's own links (result.self_mask) SELF_MASK_COLOR, object pixels coloured by object and
+    surface (see surface_color)."""
     depth = result.depth
     finite = np.isfinite(depth)
     if depth_range is None:
@@ -54,6 +58,8 @@ def debug_image(result: PerceptionResult, depth_range: tuple[float, float] | Non
     g = np.where(result.valid, g, g * 0.5).astype(np.uint8)
     img = np.repeat(g[..., None], 3, axis=2)
     img[result.table_mask, 0] = np.minimum(255, img[result.table_mask, 0].astype(np.int32) + 40)
+    if result.self_mask is not None:
+        img[result.self_mask] = SELF_MASK_COLOR
     lab, surf = result.labels, result.surface_labels
     if lab.any():
         obj = lab > 0

@@ -61,15 +61,31 @@ class RangeFeatureExtractor:
         return self._maps
 
     # ------------------------------------------------------------------ pipeline
-    def process(self, depth, confidence, intrinsics, camera_pose=None) -> PerceptionResult:
+    @staticmethod
+    def validate(depth, confidence) -> None:
+        """The input checks of `process` alone (raises PerceptionInputError), for callers
+        that do more work per frame before processing it (e.g. the self-filter)."""
+        st.validate_frame(depth, confidence)
+
+    def process(self, depth, confidence, intrinsics, camera_pose=None,
+                self_mask=None) -> PerceptionResult:
         """One frame -> PerceptionResult (objects largest first).
 
         depth: (H, W) z-depth [m], NaN = invalid; confidence: (H, W) in [0, 1]; intrinsics:
         fx, fy, cx, cy [px] (object attributes, a 4-sequence or 3x3 K); camera_pose: optional
         pose of the optical frame in the world/table frame, (position, quaternion xyzw) or
-        4x4 world <- optical. Raises PerceptionInputError on unusable input."""
+        4x4 world <- optical; self_mask: optional (H, W) bool, pixels that see the robot
+        (perception.self_filter), treated as no return. Raises PerceptionInputError on
+        unusable input."""
         cfg = self.config
         depth, conf = st.validate_frame(depth, confidence)
+        raw_depth = depth
+        if self_mask is not None:
+            self_mask = np.asarray(self_mask, bool)
+            if self_mask.shape != depth.shape:
+                raise PerceptionInputError(f"self mask shape {self_mask.shape} does not match "
+                                           f"depth shape {depth.shape}")
+            depth = np.where(self_mask, np.float32(np.nan), depth)
         pinhole = st.as_pinhole(intrinsics)
         size = (getattr(intrinsics, "height", None), getattr(intrinsics, "width", None))
         if None not in size and tuple(int(v) for v in size) != depth.shape:
@@ -80,7 +96,8 @@ class RangeFeatureExtractor:
         valid = st.confidence_mask(depth, conf, cfg.confidence_threshold)
         if not valid.any():
             raise PerceptionInputError(
-                f"no pixel has finite depth and confidence >= {cfg.confidence_threshold}")
+                f"no pixel has finite depth and confidence >= {cfg.confidence_threshold}"
+                + (" outside the robot's own pixels" if self_mask is not None else ""))
 
         # ROI and table classification on a median-filtered copy (the table's noise drops
         # ~4x, so a tight tolerance removes it without eating the objects' lower parts).
@@ -96,7 +113,7 @@ class RangeFeatureExtractor:
             pts_c = st.back_project(zc, xn, yn)
             in_roi = valid & st.roi_mask(pts_c, cfg.roi_camera_min, cfg.roi_camera_max)
             if in_roi.sum() < 3:
-                return self._empty(depth, valid, in_roi)
+                return self._empty(raw_depth, valid, in_roi, self_mask)
             n, d, _ = st.fit_plane_ransac(pts_c[in_roi], cfg.table_tolerance,
                                           cfg.plane_fit_iterations, cfg.plane_fit_samples,
                                           cfg.seed)
@@ -127,11 +144,13 @@ class RangeFeatureExtractor:
             out_labels[ys, xs][m0] = k
             surf_labels[ys, xs][s_img > 0] = s_img[s_img > 0]
             objects.append(dataclasses.replace(obj, id=k))
-        return PerceptionResult(objects, out_labels, surf_labels, depth, in_roi, table_mask)
+        return PerceptionResult(objects, out_labels, surf_labels, raw_depth, in_roi, table_mask,
+                                self_mask)
 
-    def _empty(self, depth, valid, in_roi) -> PerceptionResult:
+    def _empty(self, depth, valid, in_roi, self_mask) -> PerceptionResult:
         z = np.zeros(depth.shape, np.int32)
-        return PerceptionResult([], z, z.copy(), depth, in_roi, np.zeros(depth.shape, bool))
+        return PerceptionResult([], z, z.copy(), depth, in_roi, np.zeros(depth.shape, bool),
+                                self_mask)
 
     def _process_object(self, label, labels, row, depth, xn, yn, pinhole, rot, trans,
                         table_h, world_frame):

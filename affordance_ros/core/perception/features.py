@@ -88,6 +88,7 @@ class PerceptionResult:
     depth: np.ndarray  # the input depth (float32), for the debug image
     valid: np.ndarray  # bool (H, W)
     table_mask: np.ndarray  # bool (H, W): in-ROI pixels classified as table plane
+    self_mask: np.ndarray | None = None  # bool (H, W): robot pixels treated as no return
 
     @property
     def visible(self) -> bool:
