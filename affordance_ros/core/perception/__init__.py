@@ -7,6 +7,10 @@
     result.primary_features()       # largest object's vector, zeros on an empty table
     debug_image(result)             # uint8 BGR (H, W, 3)
 
+The robot self-filter (`self_filter.py`: URDF collision shapes -> mask of the pixels that see
+the robot) gives `process(..., self_mask=...)`; core.robot_self_filter poses it from joint
+positions.
+
 Stages (pure functions on arrays) live in `affordance_ros.core.perception.stages`.
 """
 
@@ -27,6 +31,13 @@ from affordance_ros.core.perception.features import (
     order_surfaces,
     surface_permutations,
 )
+from affordance_ros.core.perception.self_filter import (
+    SelfFilter,
+    SelfFilterConfig,
+    SelfMask,
+    URDFGeometryError,
+    parse_collision_shapes,
+)
 
 __all__ = [
     "FEATURE_LENGTH",
@@ -36,6 +47,9 @@ __all__ = [
     "PerceptionResult",
     "RangeFeatureExtractor",
     "RangeFeaturesConfig",
+    "SelfFilter",
+    "SelfFilterConfig",
+    "SelfMask",
     "Surface",
     "count_surfaces",
     "debug_image",
@@ -43,5 +57,7 @@ __all__ = [
     "feature_names",
     "feature_vector",
     "order_surfaces",
+    "URDFGeometryError",
+    "parse_collision_shapes",
     "surface_permutations",
 ]
