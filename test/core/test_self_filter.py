@@ -347,3 +347,22 @@ def test_joint_state_history_nearest_and_bounds():
     with pytest.raises(ValueError, match="names repeat"):
         h.add(2.0, ["a", "a"], [1.0, 2.0])
     assert h.newest == 1.25
+
+
+def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
+    """The stand-in camera renders no arm: the hand's silhouette covers part of the box, but
+    the measured depth there is the box's, 8+ cm from the hand, so nothing is masked."""
+    from affordance_ros.core.hand_model import ARM_JOINT_NAMES
+    from affordance_ros.core.standin import ObjectTable, SyntheticRangeCamera, camera_pose
+
+    cam = SyntheticRangeCamera()
+    box = ObjectTable().place("box", (0.12, 0.1, 0.15), position=SPOT)
+    depth, _ = cam.render([box], noise=True)
+    empty, _ = cam.render([], noise=False)
+    sol = body.kinematics.solve([0.65, 0.0, 0.98], [1.0, 0.0, 0.0, 0.0])  # palm down
+    assert sol.ok(0.005, 0.05)
+    m = body.mask(depth, cam.intrinsics, camera_pose(cam.config),
+                  dict(zip(ARM_JOINT_NAMES, sol.positions)))
+    box_px = np.abs(depth - empty) > 0.05  # the box, and the table it hides
+    assert (m.silhouette & box_px).sum() > 500
+    assert not m.mask.any()

@@ -1,0 +1,189 @@
+"""The robot self-filter over DDS: range_features masks the arm it sees, posed by /joint_states.
+
+With the simulator (sim_bridge, range_features, motion_controller): a swing_hand through the
+camera's view of the empty table gives no object in any /perception/objects message, and the
+same swing beside a box leaves exactly the box where it was perceived with the arm out of view.
+With the hardware stand-in (standin_driver, whose camera does not render the arm): the arm held
+over a box changes nothing, every frame is filtered with a matched joint state.
+"""
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.graph
+
+SIM_TIME = {"use_sim_time": True}
+MAGENTA = (255, 0, 255)  # core.perception.debug.SELF_MASK_COLOR (BGR)
+
+
+def quaternion_matrix(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def centres_world(msg, pose):
+    p, q = pose.pose.position, pose.pose.orientation
+    r = quaternion_matrix([q.x, q.y, q.z, q.w])
+    return [r @ [o.position.x, o.position.y, o.position.z] + [p.x, p.y, p.z]
+            for o in msg.objects]
+
+
+def masked_pixels(img) -> int:
+    px = np.frombuffer(bytes(img.data), np.uint8).reshape(img.height, img.width, 3)
+    return int(np.all(px == MAGENTA, axis=2).sum())
+
+
+def run_goal(probe, client, goal, timeout=90.0):
+    future = client.send_goal_async(goal)
+    probe.wait_until(future.done, 20.0, "goal response")
+    assert future.result().accepted
+    result = future.result().get_result_async()
+    probe.wait_until(result.done, timeout, "action result")
+    return result.result().result
+
+
+def stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.mark.sim
+def test_swing_through_the_view_leaves_only_the_table_objects(launch, probe, share_dir):
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.action import ActionClient
+    from sensor_msgs.msg import Image
+
+    from affordance_interfaces.action import ExecuteBehavior
+    from affordance_interfaces.msg import ObjectArray
+    from affordance_interfaces.srv import SpawnObject
+    from affordance_ros.nodes.common import latched_qos, stream_qos
+
+    config = share_dir / "config"
+    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
+           parameters={"real_time_factor": 2.0, "camera_rate": 5.0, "status_period": 0.0})
+    features = launch("range_features", params_files=[config / "range_features.yaml"],
+                      parameters=SIM_TIME)
+    launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+           parameters=SIM_TIME)
+    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(1000))
+    debug = probe.collect(Image, "/perception/debug_image", stream_qos(1000))
+    pose = probe.collect(PoseStamped, "/camera/pose", latched_qos())
+    spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")
+    client = ActionClient(probe.node, ExecuteBehavior, "/motion_controller/execute_behavior")
+    probe.wait_until(client.server_is_ready, 30.0, "execute_behavior server")
+    probe.wait_until(lambda: len(objects) >= 2 and len(debug) >= 2 and pose, 30.0,
+                     "perception of the empty table")
+
+    def swing():
+        """swing_hand V 0.1, alpha 0 through the object spot -> (objects, debug images)
+        stamped while it ran."""
+        n, k = len(objects), len(debug)
+        res = run_goal(probe, client, ExecuteBehavior.Goal(behavior="swing_hand",
+                                                           parameters=[0.1, 0.0]))
+        assert res.success, res.summary
+        last = stamp(objects[-1])
+        probe.wait_until(lambda: len(debug) > k and stamp(debug[-1]) >= last, 10.0,
+                         "the debug image of the last frame")
+        return objects[n:], debug[k:]
+
+    # 1. nothing on the table: the swing's hand is masked in every frame, never an object
+    during, images = swing()
+    assert len(during) >= 10
+    assert [len(m.objects) for m in during] == [0] * len(during)
+    seen = [masked_pixels(img) for img in images]
+    assert sum(v > 300 for v in seen) >= 5, seen  # the hand was in view, and masked
+
+    # 2. a box beside the swing's line: perceived with the arm home (out of view), then
+    #    through a second swing
+    assert run_goal(probe, client, ExecuteBehavior.Goal(behavior="home")).success
+    req = SpawnObject.Request(shape="box", dimensions=[0.1, 0.08, 0.12], use_pose=True,
+                              rest_on_table=True)
+    req.pose.position.x, req.pose.position.y, req.pose.orientation.w = 0.65, 0.32, 1.0
+    assert probe.call(spawn, req, timeout=20.0).success
+    n = len(objects)
+    probe.wait_until(lambda: len(objects) >= n + 7, 30.0, "frames of the box")
+    settled = [centres_world(m, pose[0]) for m in objects[n + 2:]]
+    assert all(len(c) == 1 for c in settled), [len(c) for c in settled]
+    ref = np.median([c[0] for c in settled], axis=0)
+    assert abs(ref[1] - 0.32) < 0.02
+    during, images = swing()
+    assert len(during) >= 10
+    counts = [len(m.objects) for m in during]
+    assert counts == [1] * len(during), counts
+    errors = {stamp(m): float(np.linalg.norm(centres_world(m, pose[0])[0] - ref))
+              for m in during}
+    # a single frame's centre scatters by up to ~8 mm with the arm out of view too (depth
+    # noise): every frame within 1.5 cm, and the frames with the hand in view within 1 cm
+    assert max(errors.values()) < 0.015, errors
+    in_view = [errors[stamp(img)] for img in images
+               if masked_pixels(img) > 300 and stamp(img) in errors]
+    assert len(in_view) >= 5, errors
+    assert np.median(in_view) < 0.01 and np.mean(in_view) < 0.01, in_view
+    features.stop()
+    out = features.output()
+    filtered = int(out.split("self-filter: ")[1].split(" frames filtered")[0])
+    assert filtered >= len(objects) - 2  # at most the first frames precede a joint state
+
+
+def test_standin_arm_over_the_table_is_filtered_and_keeps_the_box(launch, probe, share_dir):
+    """The stand-in's camera sees no arm: the filter, posed from its wall-clock /joint_states,
+    must then mask nothing of the box under the hand (depth consistency) and drop no frame."""
+    from builtin_interfaces.msg import Duration
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from affordance_interfaces.msg import ObjectArray
+    from affordance_interfaces.srv import SpawnObject
+    from affordance_ros.core.hand_model import ARM_JOINT_NAMES
+    from affordance_ros.core.motion.kinematics import ArmKinematics
+    from affordance_ros.nodes.common import latched_qos, stream_qos
+
+    config = share_dir / "config"
+    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
+           parameters={"camera_rate": 5.0})
+    features = launch("range_features", params_files=[config / "range_features.yaml"])
+    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
+    pose = probe.collect(PoseStamped, "/camera/pose", latched_qos())
+    states = probe.collect(JointState, "/joint_states", stream_qos(100))
+    place = probe.node.create_client(SpawnObject, "/standin_driver/place_object")
+    traj_pub = probe.node.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory",
+                                           stream_qos(10))
+    probe.wait_for_subscribers(traj_pub)
+    req = SpawnObject.Request(shape="box", dimensions=[0.12, 0.1, 0.15], use_pose=True,
+                              rest_on_table=True)
+    req.pose.position.x, req.pose.orientation.w = 0.65, 1.0
+    assert probe.call(place, req, timeout=10.0).success
+    n = len(objects)
+    probe.wait_until(lambda: len(objects) >= n + 3 and pose and states, 30.0,
+                     "frames of the box")
+    ref = centres_world(objects[-1], pose[0])
+    assert len(ref) == 1
+
+    # the palm 8 cm above the box's top (0.825 + 0.075 m), pointing down at it
+    with ArmKinematics(share_dir / "urdf" / "cell.urdf") as kin:
+        start = np.array(states[-1].position[:7])
+        down = np.array([1.0, 0.0, 0.0, 0.0])  # palm +z along world -z
+        sol = kin.solve([0.65, 0.0, 0.98], down, seed_configuration=start)
+        assert sol.ok(0.005, 0.05), sol
+        goal = sol.positions
+    msg = JointTrajectory(joint_names=list(ARM_JOINT_NAMES))
+    msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in goal],
+                                           time_from_start=Duration(sec=1)))
+    traj_pub.publish(msg)
+    probe.wait_until(lambda: np.allclose(states[-1].position[:7], goal, atol=1e-6), 10.0,
+                     "the arm over the box")
+    held = stamp(states[-1])
+    probe.wait_until(lambda: len([m for m in objects if stamp(m) > held]) >= 4, 20.0,
+                     "frames with the arm over the box")
+    over = [m for m in objects if stamp(m) > held]
+    assert [len(m.objects) for m in over] == [1] * len(over)
+    errors = [float(np.linalg.norm(centres_world(m, pose[0])[0] - ref[0])) for m in over]
+    assert max(errors) < 0.01, errors
+    features.stop()
+    out = features.output()
+    assert " 0 dropped (no joint state near the stamp)" in out, out
+    filtered = int(out.split("self-filter: ")[1].split(" frames filtered")[0])
+    assert filtered >= len(over)
