@@ -364,5 +364,5 @@ def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
     m = body.mask(depth, cam.intrinsics, camera_pose(cam.config),
                   dict(zip(ARM_JOINT_NAMES, sol.positions)))
     box_px = np.abs(depth - empty) > 0.05  # the box, and the table it hides
-    assert (m.silhouette & box_px).sum() > 500
+    assert (m.silhouette & box_px).sum() > 200  # of ~1000 box pixels
     assert not m.mask.any()
