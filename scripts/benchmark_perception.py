@@ -10,7 +10,16 @@ p90, p99 and max [ms] of the wall-clock latency per scene, with and without the 
 load on the machine; OpenCV may use a second thread, so CPU can exceed wall time).
 Targets on the 2-core dev machine: median <= 5 ms (1 object), <= 8 ms (5 objects), p99 < 3x
 the median.
+
+Robot self-filter: three scenes with one box and the arm posed (at rest, out of the table
+region; the hand beside the box; the hand over the table), each frame processed without the
+filter and with it as range_features runs it (link frames from the joint positions through
+ArmKinematics, the mask with the region-of-interest culling, then process(..., self_mask));
+the two alternate frame by frame, `--filter-runs` times. Prints per scene the median over the
+runs of each run's median [ms, wall clock] and CPU time: without, with, the difference, and the
+filter's own cost (FK + mask). Target: the filter's own cost <= 2 ms a frame.
 Usage: scripts/benchmark_perception.py [--frames 300] [--renders 20] [--seed 0]
+           [--filter-runs 3]
 """
 
 from __future__ import annotations
@@ -59,11 +68,81 @@ def time_core(extractor: RangeFeatureExtractor, frames, pose, n_frames: int
     return wall * 1e3, cpu * 1e3
 
 
+FILTER_SCENES = {  # name: palm position (None = rest pose), palm approach axis, fingers axis
+    "arm at rest (out of the ROI)": (None, None, None),
+    "hand beside the box": ((0.65, 0.17, 0.95), (0, -1, 0), (0, 0, -1)),
+    "hand over the table": ((0.85, -0.15, 0.95), (0, 0, -1), (1, 0, 0)),
+}
+
+
+def time_self_filter(cell: SimCell, extractor: RangeFeatureExtractor, frames: int, runs: int,
+                     renders: int) -> dict:
+    """Per scene: {without, with, filter} x {wall, cpu} medians [ms] over `runs` runs."""
+    from affordance_ros.core.robot_self_filter import RobotSelfFilter
+    from affordance_ros.core.sim.geometry import frame_from_axes
+    from affordance_ros.core.sim.urdf_gen import cell_urdf
+
+    body = RobotSelfFilter(cell_urdf(cell.config))
+    pose = cell.camera_pose()
+    cfg = extractor.config
+    region = (cfg.roi_world_min, cfg.roi_world_max)
+    out = {}
+    try:
+        for name, (palm, approach, fingers) in FILTER_SCENES.items():
+            cell.reset()
+            cell.spawn_object("box", (0.10, 0.08, 0.12), position=(0.65, 0.0))
+            cell.step(120)
+            if palm is not None:
+                orn = matrix_to_quaternion(frame_from_axes(approach, fingers))
+                cell.set_arm_configuration(cell.inverse_kinematics(palm, orn))
+            js = cell.joint_state()
+            positions = dict(zip(js.names, js.positions))
+            imgs = [cell.render_camera(noise=True) for _ in range(renders)]
+
+            def plain(img, positions=positions):
+                return extractor.process(img.depth, img.confidence, img.intrinsics, pose)
+
+            def masked(img, positions=positions):
+                m = body.mask(img.depth, img.intrinsics, pose, positions, region)
+                return extractor.process(img.depth, img.confidence, img.intrinsics, pose,
+                                         m.mask)
+
+            def mask_only(img, positions=positions):
+                return body.mask(img.depth, img.intrinsics, pose, positions, region)
+
+            found = (len(plain(imgs[0]).objects), len(masked(imgs[0]).objects))
+            per_run = {k: [] for k in ("without", "with", "filter")}
+            for _ in range(runs):
+                t = {k: ([], []) for k in per_run}
+                for k in range(frames):
+                    img = imgs[k % len(imgs)]
+                    for key, fn in (("without", plain), ("with", masked),
+                                    ("filter", mask_only)):
+                        c0, t0 = time.process_time(), time.perf_counter()
+                        fn(img)
+                        t[key][0].append(time.perf_counter() - t0)
+                        t[key][1].append(time.process_time() - c0)
+                for key, (wall, cpu) in t.items():
+                    per_run[key].append((1e3 * float(np.median(wall)),
+                                         1e3 * float(np.median(cpu))))
+            out[name] = {"found_without": found[0], "found_with": found[1],
+                         "frames": frames, "runs": runs}
+            for key, vals in per_run.items():
+                out[name][f"{key}_ms"] = float(np.median([w for w, _ in vals]))
+                out[name][f"{key}_cpu_ms"] = float(np.median([c for _, c in vals]))
+                out[name][f"{key}_ms_runs"] = [w for w, _ in vals]
+    finally:
+        body.close()
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=300, help="timed frames per scene (>= 200)")
     ap.add_argument("--renders", type=int, default=20, help="pre-rendered noise draws")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--filter-runs", type=int, default=3,
+                    help="runs of the self-filter comparison (each frames / 3 frames)")
     ap.add_argument("--json", help="write the figures here (machine-readable)")
     args = ap.parse_args()
     if args.frames < 200:
@@ -95,13 +174,32 @@ def main() -> int:
                 if p is not None:
                     target = 5.0 if n == 1 else 8.0
                     ok &= bool(med <= target and p99 < 3 * med and found == n)
+        n_filter = max(50, args.frames // 3)
+        print(f"\nrobot self-filter, one box, {args.filter_runs} runs x {n_filter} frames "
+              f"(median of the run medians; wall clock, cpu = process time)")
+        print(f"{'scene':<34}{'found':>8}{'without':>9}{'with':>8}{'extra':>8}{'filter':>8}"
+              f"{'cpu w/o':>9}{'cpu with':>9}{'cpu filt':>9}   [ms]")
+        filt = time_self_filter(cell, extractor, n_filter, args.filter_runs, args.renders)
+        for name, f in filt.items():
+            found = f"{f['found_without']}->{f['found_with']}"
+            print(f"{name:<34}{found:>8}"
+                  f"{f['without_ms']:>9.2f}{f['with_ms']:>8.2f}"
+                  f"{f['with_ms'] - f['without_ms']:>8.2f}{f['filter_ms']:>8.2f}"
+                  f"{f['without_cpu_ms']:>9.2f}{f['with_cpu_ms']:>9.2f}"
+                  f"{f['filter_cpu_ms']:>9.2f}")
+        filter_ok = all(f["filter_ms"] <= 2.0 for f in filt.values())
     finally:
         cell.close()
     print("targets (pose; median <= 5 / 8 ms, p99 < 3 x median):", "met" if ok else "MISSED")
+    print("self-filter target (its own cost <= 2 ms a frame):",
+          "met" if filter_ok else "MISSED")
     if args.json:
         import json
 
-        Path(args.json).write_text(json.dumps({"scenes": figures, "targets_met": ok}, indent=2))
+        Path(args.json).write_text(json.dumps({"scenes": figures, "targets_met": ok,
+                                               "self_filter": filt,
+                                               "self_filter_target_met": filter_ok},
+                                              indent=2))
     return 0
 
 

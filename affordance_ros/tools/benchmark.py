@@ -61,6 +61,15 @@ def _perception(j: dict) -> dict:
                 f"perception latency, core, {n} object(s)", s["median_ms"], "ms",
                 note=f"median over {s['frames']} frames; p99 {s['p99_ms']:.2f} ms, "
                      f"{s['found']} found")
+    filt = j.get("self_filter") or {}
+    if filt:
+        worst = max(filt, key=lambda k: filt[k]["filter_ms"])
+        f = filt[worst]
+        out["perception_self_filter"] = result(
+            "robot self-filter cost per frame (FK + mask), worst scene", f["filter_ms"], "ms",
+            runs=f["filter_ms_runs"],
+            note=f"{worst}: perception {f['without_ms']:.2f} ms without, {f['with_ms']:.2f} "
+                 f"ms with the filter ({f['found_without']} -> {f['found_with']} objects)")
     return out
 
 
