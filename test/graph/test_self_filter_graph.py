@@ -187,3 +187,72 @@ def test_standin_arm_over_the_table_is_filtered_and_keeps_the_box(launch, probe,
     assert " 0 dropped (no joint state near the stamp)" in out, out
     filtered = int(out.split("self-filter: ")[1].split(" frames filtered")[0])
     assert filtered >= len(over)
+
+
+def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+
+    from affordance_interfaces.msg import ObjectArray
+    from affordance_ros.core.hand_model import JOINT_NAMES
+    from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stream_qos
+    from affordance_ros.nodes.conversions import array_to_image
+
+    node = launch("range_features", parameters={"warning_throttle_sec": 0.0})
+    bare = launch("range_features", name="range_features_bare", parameters={
+        "robot_description": "<robot name='r'><link name='a'/></robot>"})
+    qos = stream_qos(10)
+    pubs = {t: probe.node.create_publisher(m, t, qos) for t, m in (
+        ("/camera/depth/image", Image), ("/camera/confidence", Image),
+        ("/camera/camera_info", CameraInfo), ("/joint_states", JointState))}
+    pose_pub = probe.node.create_publisher(PoseStamped, "/camera/pose", latched_qos())
+    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
+    for pub in pubs.values():
+        probe.wait_for_subscribers(pub, count=2 if pub is not pubs["/joint_states"] else 1)
+    pose = PoseStamped()
+    pose.header.frame_id = "world"
+    pose.pose.position.x, pose.pose.position.z = 1.85, 2.0
+    pose.pose.orientation.w = 1.0
+    pose_pub.publish(pose)
+
+    def frame(t):
+        stamp = sec_to_stamp(t)
+        depth = np.full((144, 176), 1.5, np.float32)
+        pubs["/camera/depth/image"].publish(array_to_image(depth, stamp, "camera_optical_frame"))
+        pubs["/camera/confidence"].publish(array_to_image(np.ones_like(depth), stamp,
+                                                          "camera_optical_frame"))
+        info = CameraInfo(width=176, height=144,
+                          k=[238.7, 0.0, 88.0, 0.0, 238.7, 71.0, 0.0, 0.0, 1.0])
+        info.header.stamp = stamp
+        pubs["/camera/camera_info"].publish(info)
+
+    def until_logged(send, text, start):
+        t = start
+        for _ in range(40):
+            send(t)
+            t += 0.1
+            probe.spin_for(0.1)
+            if text in node.output():
+                return t
+        pytest.fail(f"{text!r} not logged:\n{node.output()}")
+
+    t = until_logged(frame, "no /joint_states received yet, frames go out unfiltered", 1.0)
+    probe.wait_until(lambda: len(objects) > 0, 10.0, "unfiltered frames published")
+
+    def bad_state(t):
+        msg = JointState(name=["arm_joint_1", "arm_joint_2"], position=[0.1])
+        msg.header.stamp = sec_to_stamp(t)
+        pubs["/joint_states"].publish(msg)
+    t = until_logged(bad_state, "ignored /joint_states: joint state has 2 names but 1 "
+                                "positions", t)
+
+    def stale(t):  # joint states 50 s ahead of the camera frames
+        msg = JointState(name=list(JOINT_NAMES), position=[0.0] * len(JOINT_NAMES))
+        msg.header.stamp = sec_to_stamp(t + 50.0)
+        pubs["/joint_states"].publish(msg)
+        frame(t)
+    until_logged(stale, "s away (joint_state_tolerance 0.02 s)", t)
+    assert "self-filter off: robot_description unusable: URDF has no usable collision " \
+           "geometry" in bare.output(), bare.output()
+    node.assert_alive()
+    bare.assert_alive()
