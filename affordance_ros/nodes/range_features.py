@@ -187,36 +187,42 @@ class RangeFeatures(Node):
         if self.body is None:
             return True, None
         if self.camera_pose is None:
-            self._warn("self-filter: no /camera/pose yet, frame not filtered")
+            self._warn_filter("self-filter: no /camera/pose yet, frame not filtered")
             self.unfiltered += 1
             return True, None
         match = self.joint_states.nearest(stamp)
         if match is None:
             self.unfiltered += 1
             if self.drop_without_js:
-                self._warn("dropped camera frame: no /joint_states received yet, the robot's "
-                           "links cannot be masked")
+                self._warn_filter("dropped camera frame: no /joint_states received yet, the "
+                                  "robot's links cannot be masked")
                 return False, None
-            self._warn("self-filter: no /joint_states received yet, frames go out unfiltered")
+            self._warn_filter("self-filter: no /joint_states received yet, frames go out "
+                              "unfiltered")
             return True, None
         offset, positions = match
         if abs(offset) > self.js_tolerance:
             self.dropped_stale += 1
-            self._warn(f"dropped camera frame at t={stamp:.3f} s: the nearest /joint_states "
-                       f"is {offset:+.3f} s away (joint_state_tolerance "
-                       f"{self.js_tolerance} s)")
+            self._warn_filter(f"dropped camera frame at t={stamp:.3f} s: the nearest "
+                              f"/joint_states is {offset:+.3f} s away (joint_state_tolerance "
+                              f"{self.js_tolerance} s)")
             return False, None
         cfg = self.extractor.config
         region = (cfg.roi_world_min, cfg.roi_world_max) if self.use_camera_pose else None
         try:
             m = self.body.mask(depth, intrinsics, self.camera_pose, positions, region)
         except (ValueError, PerceptionInputError) as exc:
-            self._warn(f"dropped camera frame: self-filter: {exc}")
+            self._warn_filter(f"dropped camera frame: self-filter: {exc}")
             return False, None
         self.filtered += 1
         return True, m.mask
 
     def _warn(self, text: str) -> None:
+        self.get_logger().warning(text, throttle_duration_sec=self.warn_period)
+
+    def _warn_filter(self, text: str) -> None:
+        """The self-filter's warnings, throttled apart from the frame warnings (rclpy
+        throttles per call site)."""
         self.get_logger().warning(text, throttle_duration_sec=self.warn_period)
 
     def on_frame(self, depth_msg: Image, conf_msg: Image, info: CameraInfo) -> None:
@@ -236,7 +242,8 @@ class RangeFeatures(Node):
         if self.use_camera_pose and self.camera_pose is None:
             self._warn("no /camera/pose yet: using the camera-frame region of interest")
         try:
-            self.extractor.validate(depth, confidence)
+            if self.body is not None:  # its warnings only for frames perception accepts
+                self.extractor.validate(depth, confidence)
             go_on, self_mask = self._self_mask(depth, intrinsics[:4],
                                                stamp_to_sec(depth_msg.header.stamp))
             if not go_on:
