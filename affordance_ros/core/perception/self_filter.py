@@ -3,17 +3,19 @@
 The practice of ROS cells' robot_self_filter / robot_body_filter, for a depth image: every
 link's collision geometry from the URDF (boxes, cylinders, spheres; a mesh as the box around
 its vertices), posed by the link frames (forward kinematics of `/joint_states`, done by the
-caller), inflated by `padding` and ray-cast through the camera (pinhole intrinsics, optical
-frame pose in the URDF root's frame). A pixel is masked only where the **measured depth is
-consistent with a link**: it lies inside an inflated link along the pixel's ray, i.e. between
-where the ray enters the inflated shape (minus `depth_margin` for sensor noise) and where it
-leaves it. So an object seen past the hand's silhouette, or behind or under it by more than
-the padding, keeps its pixels. The extractor treats masked pixels as no return, before
-Algorithm 1.
+caller: core.robot_self_filter) and inflated by `padding`, is projected into the camera
+(pinhole intrinsics, optical frame pose in the URDF root's frame). A pixel is masked only where
+the **measured depth is consistent with a link**: its measured point (or that point moved
+`depth_margin` further along the ray, for sensor noise) lies inside an inflated link, i.e. the
+return is within the padding of the link's surface. So an object seen past the hand's
+silhouette, or behind or under it by more than the padding, keeps its pixels. The extractor
+treats masked pixels as no return, before Algorithm 1.
 
-Per frame only the pixels inside each link's projected bounding box are ray-cast, batched per
-shape kind in numpy (~0.3-0.6 ms for the cell's 29 shapes at 176 x 144; see
-scripts/benchmark_perception.py). stdlib XML + numpy only: no ROS, no simulator.
+Per frame each shape's candidate pixels are the convex hull of its inflated bounding box's
+projected corners (cv2.fillConvexPoly; a superset of the shape's silhouette), and the
+containment test of all candidates runs batched in numpy (0.5-1.4 ms a frame for the cell's 25
+shapes, link frames included; scripts/benchmark_perception.py). stdlib XML + numpy + OpenCV:
+no ROS, no simulator.
 
 Conventions: frames as 4x4 homogeneous matrices (parent <- child); depth = z along the optical
 axis [m] (REP 118); pixel (u, v) = (column, row) with pixel centres at integer coordinates.
