@@ -4,7 +4,8 @@ With the simulator (sim_bridge, range_features, motion_controller): a swing_hand
 camera's view of the empty table gives no object in any /perception/objects message, and the
 same swing beside a box leaves exactly the box where it was perceived with the arm out of view.
 With the hardware stand-in (standin_driver, whose camera does not render the arm): the arm held
-over a box changes nothing, every frame is filtered with a matched joint state.
+over a box changes nothing, every frame is filtered with a matched joint state. And bad or
+missing input: specific log lines, the node keeps running.
 """
 
 import numpy as np
@@ -193,7 +194,6 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import CameraInfo, Image, JointState
 
-    from affordance_interfaces.msg import ObjectArray
     from affordance_ros.core.hand_model import JOINT_NAMES
     from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stream_qos
     from affordance_ros.nodes.conversions import array_to_image
@@ -201,14 +201,15 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     node = launch("range_features", parameters={"warning_throttle_sec": 0.0})
     bare = launch("range_features", name="range_features_bare", parameters={
         "robot_description": "<robot name='r'><link name='a'/></robot>"})
+    strict = launch("range_features", name="range_features_strict", parameters={
+        "drop_without_joint_states": True, "warning_throttle_sec": 0.0})
     qos = stream_qos(10)
     pubs = {t: probe.node.create_publisher(m, t, qos) for t, m in (
         ("/camera/depth/image", Image), ("/camera/confidence", Image),
         ("/camera/camera_info", CameraInfo), ("/joint_states", JointState))}
     pose_pub = probe.node.create_publisher(PoseStamped, "/camera/pose", latched_qos())
-    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
     for pub in pubs.values():
-        probe.wait_for_subscribers(pub, count=2 if pub is not pubs["/joint_states"] else 1)
+        probe.wait_for_subscribers(pub, count=3 if pub is not pubs["/joint_states"] else 2)
     pose = PoseStamped()
     pose.header.frame_id = "world"
     pose.pose.position.x, pose.pose.position.z = 1.85, 2.0
@@ -237,7 +238,8 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
         pytest.fail(f"{text!r} not logged:\n{node.output()}")
 
     t = until_logged(frame, "no /joint_states received yet, frames go out unfiltered", 1.0)
-    probe.wait_until(lambda: len(objects) > 0, 10.0, "unfiltered frames published")
+    probe.wait_until(lambda: "dropped camera frame: no /joint_states received yet"
+                     in strict.output(), 10.0, "the strict node's drop warning")
 
     def bad_state(t):
         msg = JointState(name=["arm_joint_1", "arm_joint_2"], position=[0.1])
@@ -254,5 +256,9 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     until_logged(stale, "s away (joint_state_tolerance 0.02 s)", t)
     assert "self-filter off: robot_description unusable: URDF has no usable collision " \
            "geometry" in bare.output(), bare.output()
-    node.assert_alive()
     bare.assert_alive()
+    for proc in (node, strict):
+        proc.stop()
+    published = int(node.output().split("published objects for ")[1].split()[0])
+    assert published > 0  # the unfiltered frames before the first joint state
+    assert "published objects for 0 camera frames" in strict.output(), strict.output()
