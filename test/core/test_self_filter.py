@@ -193,6 +193,7 @@ def body():
     b.close()
 
 
+@pytest.mark.sim
 def test_link_frames_equal_the_simulated_robot(cell, body):
     rng = np.random.default_rng(4)
     for _ in range(3):
