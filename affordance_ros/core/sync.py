@@ -61,8 +61,9 @@ class JointStateHistory:
     another stream's stamp (a camera frame's), within a tolerance.
 
     Stamps are seconds (float) on the joint states' clock; a sample is a {name: position}
-    mapping of every joint it named. Samples may arrive out of order; a sample with the same
-    stamp as a stored one replaces it."""
+    mapping. A message may name only some joints (arm and hand drivers publishing apart): its
+    sample carries the other joints' values over from the sample before it. Samples may arrive
+    out of order; a sample with the same stamp as a stored one replaces it."""
 
     def __init__(self, duration: float = 2.0):
         if not duration > 0:
@@ -94,6 +95,8 @@ class JointStateHistory:
                              else f"joint state stamp {stamp} is not finite")
         k = bisect.bisect_left(self._stamps, stamp)
         sample = dict(zip(names, positions))
+        if k > 0:
+            sample = {**self._samples[k - 1], **sample}
         if k < len(self._stamps) and self._stamps[k] == stamp:
             self._samples[k] = sample
         else:

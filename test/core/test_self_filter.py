@@ -348,6 +348,8 @@ def test_joint_state_history_nearest_and_bounds():
     with pytest.raises(ValueError, match="names repeat"):
         h.add(2.0, ["a", "a"], [1.0, 2.0])
     assert h.newest == 1.25
+    h.add(1.3, ["b"], [5.0])  # a message of some joints: the others carried over
+    assert h.nearest(1.3)[1] == {"a": 1.0, "b": 5.0}
 
 
 def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
