@@ -69,4 +69,4 @@ range_features:
     self_filter_depth_margin: 0.02 # [m] returns this far in front of an inflated link count too
     joint_state_tolerance: 0.02    # [s] nearest /joint_states farther from the image stamp: drop
     joint_state_history: 2.0       # [s] of /joint_states kept for the stamp matching
-    drop_without_joint_states: false  # no /joint_states at all: false = publish unfiltered
+    drop_unfiltered_frames: false  # no /joint_states at all or no /camera/pose: publish unfiltered

@@ -10,6 +10,7 @@ import bisect
 import math
 from collections import OrderedDict
 from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
 
 
 class StampSynchronizer:
@@ -61,16 +62,21 @@ class JointStateHistory:
     another stream's stamp (a camera frame's), within a tolerance.
 
     Stamps are seconds (float) on the joint states' clock; a sample is a {name: position}
-    mapping. A message may name only some joints (arm and hand drivers publishing apart): its
-    sample carries the other joints' values over from the sample before it. Samples may arrive
-    out of order; a sample with the same stamp as a stored one replaces it."""
+    mapping. Samples come decoded (`add`: checked at once) or as payloads (`add_raw`), which
+    `decode(payload) -> (names, positions)` turns into samples only when a lookup needs them
+    (a 240 Hz stream looked up at a camera's few frames a second). A sample that names only
+    some joints (arm and hand drivers publishing apart) takes the others from the samples
+    before it. Samples may arrive out of order; one with the same stamp as a stored one
+    replaces it. Unusable payloads are dropped at lookup, their reasons kept in `errors`."""
 
-    def __init__(self, duration: float = 2.0):
+    def __init__(self, duration: float = 2.0, decode=None):
         if not duration > 0:
             raise ValueError("duration must be > 0")
         self.duration = float(duration)
+        self.decode = decode
         self._stamps: list[float] = []
-        self._samples: list[dict[str, float]] = []
+        self._samples: list = []  # dict (decoded) or _Raw (payload)
+        self.errors: list[str] = []  # reasons unusable payloads were dropped (caller clears)
 
     def __len__(self) -> int:
         return len(self._stamps)
@@ -80,9 +86,10 @@ class JointStateHistory:
         """Stamp of the newest sample, None when empty."""
         return self._stamps[-1] if self._stamps else None
 
-    def add(self, stamp: float, names: Sequence[str], positions: Sequence[float]) -> None:
-        """Store one sample. Raises ValueError (nothing stored) for names and positions of
-        different lengths, repeated names or non-finite positions or stamp."""
+    @staticmethod
+    def check(names: Sequence[str], positions: Sequence[float]) -> dict[str, float]:
+        """{name: position}, or ValueError for names and positions of different lengths,
+        repeated names or non-finite positions."""
         names, positions = list(names), [float(v) for v in positions]
         if len(names) != len(positions):
             raise ValueError(f"joint state has {len(names)} names but {len(positions)} "
@@ -90,13 +97,26 @@ class JointStateHistory:
         if len(set(names)) != len(names):
             raise ValueError(f"joint state names repeat: {names}")
         bad = [n for n, v in zip(names, positions) if not math.isfinite(v)]
-        if bad or not math.isfinite(stamp):
-            raise ValueError(f"joint state has non-finite positions for {bad}" if bad
-                             else f"joint state stamp {stamp} is not finite")
+        if bad:
+            raise ValueError(f"joint state has non-finite positions for {bad}")
+        return dict(zip(names, positions))
+
+    def add(self, stamp: float, names: Sequence[str], positions: Sequence[float]) -> None:
+        """Store one decoded sample. Raises ValueError (nothing stored) for bad names or
+        positions (see `check`) or a non-finite stamp."""
+        sample = self.check(names, positions)
+        self._insert(stamp, sample)
+
+    def add_raw(self, stamp: float, payload) -> None:
+        """Store one payload, decoded when a lookup needs it (needs `decode`)."""
+        if self.decode is None:
+            raise ValueError("add_raw needs a decode function")
+        self._insert(stamp, _Raw(payload))
+
+    def _insert(self, stamp: float, sample) -> None:
+        if not math.isfinite(stamp):
+            raise ValueError(f"joint state stamp {stamp} is not finite")
         k = bisect.bisect_left(self._stamps, stamp)
-        sample = dict(zip(names, positions))
-        if k > 0:
-            sample = {**self._samples[k - 1], **sample}
         if k < len(self._stamps) and self._stamps[k] == stamp:
             self._samples[k] = sample
         else:
@@ -106,12 +126,45 @@ class JointStateHistory:
         if cut:
             del self._stamps[:cut], self._samples[:cut]
 
+    def _decoded(self, i: int) -> dict[str, float] | None:
+        """Sample i as a mapping (decoding it), None if its payload is unusable."""
+        sample = self._samples[i]
+        if isinstance(sample, _Raw):
+            try:
+                sample = self.check(*self.decode(sample.payload))
+            except Exception as exc:  # anything a decoder raises makes the payload unusable
+                self.errors.append(f"{exc}")
+                return None
+            self._samples[i] = sample
+        return sample
+
     def nearest(self, stamp: float) -> tuple[float, dict[str, float]] | None:
-        """(stamp offset sample - stamp [s], sample) of the sample nearest to `stamp`, or None
-        when empty."""
-        if not self._stamps:
-            return None
-        k = bisect.bisect_left(self._stamps, stamp)
-        best = min((i for i in (k - 1, k) if 0 <= i < len(self._stamps)),
-                   key=lambda i: abs(self._stamps[i] - stamp))
-        return self._stamps[best] - stamp, self._samples[best]
+        """(stamp offset sample - stamp [s], sample) of the usable sample nearest to `stamp`,
+        or None when there is none. A sample naming fewer joints than the one before it is
+        completed from the samples before it."""
+        while self._stamps:
+            k = bisect.bisect_left(self._stamps, stamp)
+            best = min((i for i in (k - 1, k) if 0 <= i < len(self._stamps)),
+                       key=lambda i: abs(self._stamps[i] - stamp))
+            sample = self._decoded(best)
+            if sample is None:  # unusable: forget it, look again
+                del self._stamps[best], self._samples[best]
+                continue
+            merged, i = dict(sample), best - 1
+            while i >= 0:  # complete a partial sample from the ones before it
+                before = self._decoded(i)
+                if before is None:
+                    del self._stamps[i], self._samples[i]
+                    best -= 1
+                elif before.keys() <= merged.keys():
+                    break
+                else:
+                    merged = {**before, **merged}
+                i -= 1
+            return self._stamps[best] - stamp, merged
+        return None
+
+
+@dataclass(frozen=True)
+class _Raw:
+    payload: object

@@ -8,21 +8,25 @@ extractor uses its camera-frame box and fits the table plane.
 With `self_filter` the robot's own links are masked first (core.robot_self_filter): the URDF's
 collision shapes, posed by the /joint_states sample nearest to the image stamp (within
 `joint_state_tolerance`) through the motion controller's forward kinematics, projected with
-camera_info and /camera/pose. A frame newer than every joint state waits for the next one. No
+camera_info and /camera/pose; /joint_states is read when a frame comes (_JointStateReader), and
+a frame newer than every joint state waits a little for the next one (WAIT_TICKS). No
 joint state ever received: frames go out unfiltered (a camera-only graph, e.g. a replay), with
-a throttled warning, or are dropped with `drop_without_joint_states`; joint states received
+a throttled warning, or are dropped with `drop_unfiltered_frames`; joint states received
 but none within the tolerance of the image stamp: the frame is dropped (throttled warning).
 """
 
 from __future__ import annotations
 
+import struct
 import sys
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from affordance_interfaces.msg import ObjectArray, ObjectFeatures, SurfaceFeatures
@@ -48,6 +52,12 @@ from affordance_ros.nodes.conversions import (
     color_to_image,
     image_to_array,
 )
+
+WAIT_PERIOD = 0.01
+WAIT_TICKS = 10
+"""A frame newer than every joint state read waits up to WAIT_TICKS x WAIT_PERIOD [s] (node
+clock) for the joint state of its time: a driver's joint states may come a little after the
+image (the stand-in renders for ~10 ms between two 100 Hz samples)."""
 
 
 class RangeFeatures(Node):
@@ -80,13 +90,18 @@ class RangeFeatures(Node):
             "must be this close to the image stamp, else the frame is dropped"))
         history = float(described("joint_state_history", 2.0,
                                   "[s] of /joint_states kept for matching image stamps"))
-        self.drop_without_js = bool(described(
-            "drop_without_joint_states", False, "true: drop frames while no /joint_states "
-            "has arrived at all; false: publish them unfiltered (a camera-only graph)"))
+        self.drop_unfiltered = bool(described(
+            "drop_unfiltered_frames", False, "true: drop the frames the self-filter cannot "
+            "run on (no /joint_states at all, or no /camera/pose yet); false: publish them "
+            "unfiltered (a camera-only graph)"))
         self.extractor = RangeFeatureExtractor(config)
         self.body = self._load_body(description, filter_config) if self_filter else None
-        self.joint_states = JointStateHistory(history)
-        self.pending = None  # (stamp, frame) newer than every joint state so far
+        self.joint_states = JointStateHistory(history, decode=_decode_joint_state)
+        self.js_reader = None
+        self.waiting = deque()  # frames newer than every joint state read so far
+        self.waited = 0  # timer ticks the oldest waiting frame has waited
+        self.wait_timer = self.create_timer(WAIT_PERIOD, self.on_wait_tick)
+        self.wait_timer.cancel()
         self.filtered = self.unfiltered = self.dropped_stale = 0
         self.sync = StampSynchronizer(("depth", "confidence", "info"), queue,
                                       on_drop=self.on_incomplete_frame)
@@ -104,8 +119,8 @@ class RangeFeatures(Node):
             self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
                                      latched_qos())
         if self.body is not None:
-            self.create_subscription(JointState, "/joint_states", self.on_joint_states,
-                                     stream_qos(100))
+            self.js_reader = _JointStateReader(self.context,
+                                               self.resolve_topic_name("/joint_states"))
         self.get_logger().info(
             f"range features: confidence >= {config.confidence_threshold}, "
             f"min object {config.min_object_pixels} px, camera pose "
@@ -138,28 +153,27 @@ class RangeFeatures(Node):
         return callback
 
     def on_synced_frame(self, frame) -> None:
-        if self.pending is not None:  # a newer frame: the waiting one goes with what is there
-            waiting, self.pending = self.pending, None
-            self.on_frame(*waiting)
-        args = (frame["depth"], frame["confidence"], frame["info"])
-        newest = self.joint_states.newest
-        if self.body is not None and newest is not None \
-                and newest < stamp_to_sec(frame["depth"].header.stamp):
-            self.pending = args  # wait for the joint state of the image's time
-            return
-        self.on_frame(*args)
+        self.waiting.append((frame["depth"], frame["confidence"], frame["info"]))
+        self.on_wait_tick()
 
-    def on_joint_states(self, msg: JointState) -> None:
-        try:
-            self.joint_states.add(stamp_to_sec(msg.header.stamp), msg.name, msg.position)
-        except ValueError as exc:
-            self.get_logger().error(f"ignored /joint_states: {exc}",
-                                    throttle_duration_sec=self.warn_period)
-            return
-        if self.pending is not None and \
-                self.joint_states.newest >= stamp_to_sec(self.pending[0].header.stamp):
-            waiting, self.pending = self.pending, None
-            self.on_frame(*waiting)
+    def on_wait_tick(self) -> None:
+        """Frames in stamp order, each once a joint state at or after its stamp has been
+        read, or WAIT_TICKS timer ticks later with the joint states there are (the filter
+        off or no joint state at all: at once). The timer runs only while frames wait."""
+        if self.js_reader is not None:
+            for data in self.js_reader.take():
+                self.joint_states.add_raw(_cdr_stamp(data), data)
+        while self.waiting:
+            newest = self.joint_states.newest
+            if self.body is not None and newest is not None and self.waited < WAIT_TICKS \
+                    and newest < stamp_to_sec(self.waiting[0][0].header.stamp):
+                self.waited += 1
+                if self.wait_timer.is_canceled():
+                    self.wait_timer.reset()
+                return
+            self.waited = 0
+            self.on_frame(*self.waiting.popleft())
+        self.wait_timer.cancel()
 
     def on_incomplete_frame(self, stamp, missing) -> None:
         names = {"depth": "/camera/depth/image", "confidence": "/camera/confidence",
@@ -181,19 +195,33 @@ class RangeFeatures(Node):
                if self.body is not None else ""))
         if self.body is not None:
             self.body.close()
+            self.js_reader.close()
 
     def _self_mask(self, depth, intrinsics, stamp: float):
         """(go on, mask or None) for one frame; warnings say why a frame is unfiltered."""
         if self.body is None:
             return True, None
         if self.camera_pose is None:
-            self._warn_filter("self-filter: no /camera/pose yet, frame not filtered")
             self.unfiltered += 1
+            if self.drop_unfiltered:
+                self._warn_filter("dropped camera frame: no /camera/pose yet, the robot's "
+                                  "links cannot be masked")
+                return False, None
+            self._warn_filter("self-filter: no /camera/pose yet, frame not filtered")
             return True, None
         match = self.joint_states.nearest(stamp)
+        for text in self.joint_states.errors:
+            self.get_logger().error(f"ignored /joint_states: {text}",
+                                    throttle_duration_sec=self.warn_period)
+        self.joint_states.errors.clear()
+        if match is None and self.js_reader.received:
+            self.dropped_stale += 1
+            self._warn_filter(f"dropped camera frame at t={stamp:.3f} s: no usable "
+                              f"/joint_states")
+            return False, None
         if match is None:
             self.unfiltered += 1
-            if self.drop_without_js:
+            if self.drop_unfiltered:
                 self._warn_filter("dropped camera frame: no /joint_states received yet, the "
                                   "robot's links cannot be masked")
                 return False, None
@@ -274,6 +302,51 @@ def object_msg(obj) -> ObjectFeatures:
         sm.normal_std.x, sm.normal_std.y, sm.normal_std.z = (float(v) for v in s.normal_std)
         msg.surfaces.append(sm)
     return msg
+
+
+class _JointStateReader:
+    """/joint_states read on demand: the subscription of a hidden node that is never spun, so
+    the 240 Hz stream wakes no executor (as a callback it cost range_features ~15 % of a core
+    at real time); every camera frame takes what has queued since the last one, as CDR bytes
+    (only the samples a lookup needs are deserialized). Keep-last QUEUE_DEPTH: about 1 s of
+    the sim's stream at 2x real time."""
+
+    QUEUE_DEPTH = 500
+
+    def __init__(self, context, topic: str):
+        import rclpy
+
+        # no global arguments: the main node's name remapping must not rename this one; the
+        # topic comes resolved through the main node's remappings
+        self.node = rclpy.create_node("_range_features_joint_states", context=context,
+                                      use_global_arguments=False, enable_rosout=False,
+                                      start_parameter_services=False)
+        self.sub = self.node.create_subscription(JointState, topic, lambda _: None,
+                                                 stream_qos(self.QUEUE_DEPTH), raw=True)
+        self.received = 0
+
+    def take(self) -> list[bytes]:
+        out = []
+        with self.sub.handle:
+            while (got := self.sub.handle.take_message(JointState, True)) is not None:
+                out.append(got[0])
+        self.received += len(out)
+        return out
+
+    def close(self) -> None:
+        self.node.destroy_node()
+
+
+def _cdr_stamp(data: bytes) -> float:
+    """header.stamp [s] of a serialized std_msgs/Header-first message (CDR: a 4-byte
+    encapsulation header, byte 1 = 1 for little endian, then sec int32, nanosec uint32)."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return sec + nanosec * 1e-9
+
+
+def _decode_joint_state(data: bytes):
+    msg = deserialize_message(data, JointState)
+    return msg.name, msg.position
 
 
 def _package_mesh_resolver(uri: str) -> Path:

@@ -352,6 +352,27 @@ def test_joint_state_history_nearest_and_bounds():
     assert h.nearest(1.3)[1] == {"a": 1.0, "b": 5.0}
 
 
+def test_joint_state_payloads_are_decoded_on_lookup():
+    decoded = []
+
+    def decode(payload):
+        decoded.append(payload)
+        return payload
+
+    h = JointStateHistory(duration=1.0, decode=decode)
+    for k in range(100):
+        h.add_raw(k * 0.01, (["a", "b"], [k, -k]))
+    h.add_raw(0.995, (["a", "b"], [1.0]))  # unusable: dropped when a lookup meets it
+    assert decoded == []
+    assert h.nearest(0.5) == (pytest.approx(0.0), {"a": 50.0, "b": -50.0})
+    assert len(decoded) <= 3  # the nearest and the one before it, not the 100
+    offset, sample = h.nearest(1.0)
+    assert sample == {"a": 99.0, "b": -99.0} and offset == pytest.approx(-0.01)
+    assert h.errors == ["joint state has 2 names but 1 positions"] and len(h) == 100
+    with pytest.raises(ValueError, match="needs a decode"):
+        JointStateHistory().add_raw(0.0, b"")
+
+
 def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
     """The stand-in camera renders no arm: the hand's silhouette covers part of the box, but
     the measured depth there is the box's, 8+ cm from the hand, so nothing is masked."""

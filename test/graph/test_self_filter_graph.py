@@ -8,6 +8,8 @@ over a box changes nothing, every frame is filtered with a matched joint state. 
 missing input: specific log lines, the node keeps running.
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -124,7 +126,8 @@ def test_swing_through_the_view_leaves_only_the_table_objects(launch, probe, sha
     assert np.median(in_view) < 0.01 and np.mean(in_view) < 0.01, in_view
     features.stop()
     out = features.output()
-    filtered = int(out.split("self-filter: ")[1].split(" frames filtered")[0])
+    filtered = int(re.search(r"self-filter: (\d+) frames filtered", out).group(1))
+    print(out)
     assert filtered >= len(objects) - 2  # at most the first frames precede a joint state
 
 
@@ -186,7 +189,7 @@ def test_standin_arm_over_the_table_is_filtered_and_keeps_the_box(launch, probe,
     features.stop()
     out = features.output()
     assert " 0 dropped (no joint state near the stamp)" in out, out
-    filtered = int(out.split("self-filter: ")[1].split(" frames filtered")[0])
+    filtered = int(re.search(r"self-filter: (\d+) frames filtered", out).group(1))
     assert filtered >= len(over)
 
 
@@ -202,7 +205,7 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     bare = launch("range_features", name="range_features_bare", parameters={
         "robot_description": "<robot name='r'><link name='a'/></robot>"})
     strict = launch("range_features", name="range_features_strict", parameters={
-        "drop_without_joint_states": True, "warning_throttle_sec": 0.0})
+        "drop_unfiltered_frames": True, "warning_throttle_sec": 0.0})
     qos = stream_qos(10)
     pubs = {t: probe.node.create_publisher(m, t, qos) for t, m in (
         ("/camera/depth/image", Image), ("/camera/confidence", Image),
@@ -241,12 +244,14 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     probe.wait_until(lambda: "dropped camera frame: no /joint_states received yet"
                      in strict.output(), 10.0, "the strict node's drop warning")
 
-    def bad_state(t):
+    def bad_state(t):  # read (and found unusable) when a frame needs it
         msg = JointState(name=["arm_joint_1", "arm_joint_2"], position=[0.1])
         msg.header.stamp = sec_to_stamp(t)
         pubs["/joint_states"].publish(msg)
+        frame(t)
     t = until_logged(bad_state, "ignored /joint_states: joint state has 2 names but 1 "
                                 "positions", t)
+    assert "no usable /joint_states" in node.output()
 
     def stale(t):  # joint states 50 s ahead of the camera frames
         msg = JointState(name=list(JOINT_NAMES), position=[0.0] * len(JOINT_NAMES))
