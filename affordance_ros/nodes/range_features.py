@@ -119,7 +119,7 @@ class RangeFeatures(Node):
             self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
                                      latched_qos())
         if self.body is not None:
-            self.js_reader = _JointStateReader(self.context,
+            self.js_reader = _JointStateReader(self.context, f"_{self.get_name()}_joint_states",
                                                self.resolve_topic_name("/joint_states"))
         self.get_logger().info(
             f"range features: confidence >= {config.confidence_threshold}, "
@@ -313,12 +313,12 @@ class _JointStateReader:
 
     QUEUE_DEPTH = 500
 
-    def __init__(self, context, topic: str):
+    def __init__(self, context, name: str, topic: str):
         import rclpy
 
         # no global arguments: the main node's name remapping must not rename this one; the
         # topic comes resolved through the main node's remappings
-        self.node = rclpy.create_node("_range_features_joint_states", context=context,
+        self.node = rclpy.create_node(name, context=context,
                                       use_global_arguments=False, enable_rosout=False,
                                       start_parameter_services=False)
         self.sub = self.node.create_subscription(JointState, topic, lambda _: None,
