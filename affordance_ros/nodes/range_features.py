@@ -162,7 +162,11 @@ class RangeFeatures(Node):
         off or no joint state at all: at once). The timer runs only while frames wait."""
         if self.js_reader is not None:
             for data in self.js_reader.take():
-                self.joint_states.add_raw(_cdr_stamp(data), data)
+                try:
+                    self.joint_states.add_raw(_cdr_stamp(data), data)
+                except (struct.error, IndexError, ValueError) as exc:
+                    self.get_logger().error(f"ignored /joint_states: unreadable stamp ({exc})",
+                                            throttle_duration_sec=self.warn_period)
         while self.waiting:
             newest = self.joint_states.newest
             if self.body is not None and newest is not None and self.waited < WAIT_TICKS \
