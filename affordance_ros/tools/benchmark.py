@@ -185,7 +185,8 @@ class Benchmark:
 
 BENCHMARKS = (
     Benchmark("perception", "benchmark_perception.py", "perception core latency per frame",
-              ("--frames", "300"), ("--frames", "200", "--renders", "8"), _perception),
+              ("--frames", "300"), ("--frames", "200", "--renders", "8", "--filter-runs", "1"),
+              _perception),
     Benchmark("range_features", "benchmark_range_features.py",
               "range_features node: frames/s answered over DDS",
               ("--runs", "3", "--seconds", "3", "--rates", "30", "54", "100", "200"),
