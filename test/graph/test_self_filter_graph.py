@@ -218,6 +218,8 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     pose.pose.position.x, pose.pose.position.z = 1.85, 2.0
     pose.pose.orientation.w = 1.0
     pose_pub.publish(pose)
+    probe.wait_until(lambda: all("camera pose from /camera/pose" in n.output()
+                                 for n in (node, strict)), 20.0, "the latched camera pose")
 
     def frame(t):
         stamp = sec_to_stamp(t)
