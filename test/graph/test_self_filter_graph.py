@@ -105,9 +105,10 @@ def test_swing_through_the_view_leaves_only_the_table_objects(launch, probe, sha
                               rest_on_table=True)
     req.pose.position.x, req.pose.position.y, req.pose.orientation.w = 0.65, 0.32, 1.0
     assert probe.call(spawn, req, timeout=20.0).success
+    probe.wait_until(lambda: objects[-1].objects, 30.0, "the box perceived")
     n = len(objects)
-    probe.wait_until(lambda: len(objects) >= n + 7, 30.0, "frames of the box")
-    settled = [centres_world(m, pose[0]) for m in objects[n + 2:]]
+    probe.wait_until(lambda: len(objects) >= n + 5, 30.0, "frames of the box")
+    settled = [centres_world(m, pose[0]) for m in objects[n:]]
     assert all(len(c) == 1 for c in settled), [len(c) for c in settled]
     ref = np.median([c[0] for c in settled], axis=0)
     assert abs(ref[1] - 0.32) < 0.02
