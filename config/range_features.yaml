@@ -67,6 +67,7 @@ range_features:
     robot_description: ''          # URDF XML or a file path; '' = this package's urdf/cell.urdf
     self_filter_padding: 0.02      # [m] link shapes inflated by this on every side
     self_filter_depth_margin: 0.02 # [m] returns this far in front of an inflated link count too
-    joint_state_tolerance: 0.02    # [s] nearest /joint_states farther from the image stamp: drop
+    joint_state_max_gap: 0.1       # [s] image stamp between two joint states this close: interpolated
+    joint_state_tolerance: 0.02    # [s] else the nearest; farther from the image stamp: drop
     joint_state_history: 2.0       # [s] of /joint_states kept for the stamp matching
     drop_unfiltered_frames: false  # no /joint_states at all or no /camera/pose: publish unfiltered

@@ -165,6 +165,23 @@ class JointStateHistory:
         return None
 
 
+    def interpolate(self, stamp: float, max_gap: float) -> dict[str, float] | None:
+        """Linear interpolation of the two samples around `stamp` (one at or before it, one
+        after), if they are at most `max_gap` [s] apart and name the same joints; else None
+        (then use `nearest`)."""
+        k = bisect.bisect_right(self._stamps, stamp)
+        if k == 0 or k == len(self._stamps):
+            return None
+        t0, t1 = self._stamps[k - 1], self._stamps[k]
+        if t1 - t0 > max_gap:
+            return None
+        a, b = self._decoded(k - 1), self._decoded(k)
+        if a is None or b is None or a.keys() != b.keys():
+            return None
+        w = (stamp - t0) / (t1 - t0)
+        return {n: a[n] + w * (b[n] - a[n]) for n in a}
+
+
 @dataclass(frozen=True)
 class _Raw:
     payload: object

@@ -6,8 +6,9 @@ region of interest on the table in world coordinates; until it arrives (or witho
 extractor uses its camera-frame box and fits the table plane.
 
 With `self_filter` the robot's own links are masked first (core.robot_self_filter): the URDF's
-collision shapes, posed by the /joint_states sample nearest to the image stamp (within
-`joint_state_tolerance`) through the motion controller's forward kinematics, projected with
+collision shapes, posed by the /joint_states interpolated at the image stamp (or the sample
+nearest to it, within `joint_state_tolerance`) through the motion controller's forward
+kinematics, projected with
 camera_info and /camera/pose; /joint_states is read when a frame comes (_JointStateReader), and
 a frame newer than every joint state waits a little for the next one (WAIT_TICKS). No
 joint state ever received: frames go out unfiltered (a camera-only graph, e.g. a replay), with
@@ -88,6 +89,10 @@ class RangeFeatures(Node):
         self.js_tolerance = float(described(
             "joint_state_tolerance", 0.02, "[s] the /joint_states sample used for a frame "
             "must be this close to the image stamp, else the frame is dropped"))
+        self.js_max_gap = float(described(
+            "joint_state_max_gap", 0.1, "[s] an image stamp between two /joint_states at "
+            "most this far apart gets their linear interpolation (else the nearest sample, "
+            "within joint_state_tolerance)"))
         history = float(described("joint_state_history", 2.0,
                                   "[s] of /joint_states kept for matching image stamps"))
         self.drop_unfiltered = bool(described(
@@ -213,7 +218,8 @@ class RangeFeatures(Node):
                 return False, None
             self._warn_filter("self-filter: no /camera/pose yet, frame not filtered")
             return True, None
-        match = self.joint_states.nearest(stamp)
+        between = self.joint_states.interpolate(stamp, self.js_max_gap)
+        match = (0.0, between) if between is not None else self.joint_states.nearest(stamp)
         for text in self.joint_states.errors:
             self.get_logger().error(f"ignored /joint_states: {text}",
                                     throttle_duration_sec=self.warn_period)

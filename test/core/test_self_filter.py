@@ -373,6 +373,19 @@ def test_joint_state_payloads_are_decoded_on_lookup():
         JointStateHistory().add_raw(0.0, b"")
 
 
+def test_joint_states_are_interpolated_between_close_samples():
+    h = JointStateHistory()
+    h.add(1.0, ["a", "b"], [0.0, 1.0])
+    h.add(1.05, ["a", "b"], [1.0, 0.0])
+    h.add(1.5, ["a", "b"], [3.0, 0.0])
+    assert h.interpolate(1.04, max_gap=0.1) == pytest.approx({"a": 0.8, "b": 0.2})
+    assert h.interpolate(1.0, max_gap=0.1) == {"a": 0.0, "b": 1.0}
+    assert h.interpolate(1.2, max_gap=0.1) is None  # 0.45 s apart: use nearest
+    assert h.interpolate(0.9, max_gap=1.0) is None and h.interpolate(1.6, max_gap=1.0) is None
+    h.add(1.6, ["a"], [3.0])  # different joints on each side
+    assert h.interpolate(1.55, max_gap=1.0) is None
+
+
 def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
     """The stand-in camera renders no arm: the hand's silhouette covers part of the box, but
     the measured depth there is the box's, 8+ cm from the hand, so nothing is masked."""

@@ -233,19 +233,21 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
         info.header.stamp = stamp
         pubs["/camera/camera_info"].publish(info)
 
-    def until_logged(send, text, start):
+    def until_logged(send, text, start, strict_text=None):
+        """send(t) every 0.1 s until `node` logs text (and strict logs strict_text)."""
         t = start
         for _ in range(40):
             send(t)
             t += 0.1
             probe.spin_for(0.1)
-            if text in node.output():
+            if text in node.output() and (strict_text is None
+                                          or strict_text in strict.output()):
                 return t
-        pytest.fail(f"{text!r} not logged:\n{node.output()}")
+        pytest.fail(f"{text!r} / {strict_text!r} not logged:\n{node.output()}\n"
+                    f"{strict.output()}")
 
-    t = until_logged(frame, "no /joint_states received yet, frames go out unfiltered", 1.0)
-    probe.wait_until(lambda: "dropped camera frame: no /joint_states received yet"
-                     in strict.output(), 10.0, "the strict node's drop warning")
+    t = until_logged(frame, "no /joint_states received yet, frames go out unfiltered", 1.0,
+                     "dropped camera frame: no /joint_states received yet")
 
     def bad_state(t):  # read (and found unusable) when a frame needs it
         msg = JointState(name=["arm_joint_1", "arm_joint_2"], position=[0.1])
