@@ -55,7 +55,7 @@ from affordance_ros.nodes.conversions import (
 )
 
 WAIT_PERIOD = 0.01
-WAIT_TICKS = 10
+WAIT_TICKS = 20
 """A frame newer than every joint state read waits up to WAIT_TICKS x WAIT_PERIOD [s] (node
 clock) for the joint state of its time: a driver's joint states may come a little after the
 image (the stand-in renders for ~10 ms between two 100 Hz samples)."""
