@@ -31,15 +31,20 @@ def pytest_configure(config):
     os.environ["ROS_DOMAIN_ID"] = str(_session_domain.__enter__())
 
 
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook turns the markers into groups
 def pytest_collection_modifyitems(config, items):
-    # With pytest-xdist (`-n 2 --dist loadgroup`) every test of the shared smoke pipeline run
-    # goes to one worker, so the run is made once, not once per worker.
+    # With pytest-xdist (`-n 2 --dist loadgroup`) the tests of one shared session artefact (the
+    # smoke pipeline run, the Phase I batch) go to one worker, so it is made once, not once
+    # per worker.
     # The first of them makes the run inside its own setup, so pytest-timeout's limit (which
     # covers setup) must leave room for it.
     for item in items:
-        if "smoke_pipeline" in getattr(item, "fixturenames", ()):
+        fixtures = getattr(item, "fixturenames", ())
+        if "smoke_pipeline" in fixtures:
             item.add_marker(pytest.mark.xdist_group("smoke_pipeline"))
             item.add_marker(pytest.mark.timeout(SMOKE_TIMEOUT + 300))
+        elif "phase1_batch_run" in fixtures:
+            item.add_marker(pytest.mark.xdist_group("phase1_batch"))
 
 
 def pytest_unconfigure(config):

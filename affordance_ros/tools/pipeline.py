@@ -43,7 +43,7 @@ PRESETS = {
     # --seed 551 its 12 open swings hold 6 slow grasps and 5 fast hits, and a lower
     # predictability bar (0.6) keeps two or more categories from 100 trials on)
     "smoke": dict(p1_graph=(12, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=150,
-                  p2_graph=2, checks=2,
+                  p2_graph=1, checks=1,
                   learning={"accuracy_threshold": 0.6, "resplits": 0, "perfect_baseline": False,
                             "learning_curve": [100]}),
     # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,

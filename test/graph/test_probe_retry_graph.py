@@ -8,6 +8,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.graph
+
 
 @pytest.fixture
 def slow_first_server(ros_domain):
