@@ -108,7 +108,7 @@ def share_dir():
 # recording, the hardware swap with its primitives and model): one real-time Phase I through
 # the graph instead of one per test.
 SMOKE_SEED = 551
-SMOKE_TIMEOUT = 1200  # [s] the run takes about 6 minutes here, twice that on a loaded machine
+SMOKE_TIMEOUT = 1200  # [s] the run takes about 5 minutes here, twice that on a loaded machine
 
 
 @pytest.fixture(scope="session")

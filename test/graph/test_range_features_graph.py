@@ -3,15 +3,9 @@
 import numpy as np
 import pytest
 
+from affordance_ros.core.perception.stages import quaternion_matrix
+
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
-
-
-def quaternion_matrix(q):
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def test_perceived_object_centre_matches_ground_truth(launch, probe, share_dir):

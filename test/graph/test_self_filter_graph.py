@@ -13,18 +13,12 @@ import re
 import numpy as np
 import pytest
 
+from affordance_ros.core.perception.stages import quaternion_matrix
+
 pytestmark = pytest.mark.graph
 
 SIM_TIME = {"use_sim_time": True}
 MAGENTA = (255, 0, 255)  # core.perception.debug.SELF_MASK_COLOR (BGR)
-
-
-def quaternion_matrix(q):
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def centres_world(msg, pose):

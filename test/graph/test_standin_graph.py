@@ -6,15 +6,9 @@ its goal; the driver publishes no /clock and offers none of the sim-only service
 import numpy as np
 import pytest
 
+from affordance_ros.core.perception.stages import quaternion_matrix
+
 pytestmark = pytest.mark.graph
-
-
-def quaternion_matrix(q):
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def test_range_features_sees_a_placed_box(launch, probe, share_dir):
