@@ -13,4 +13,4 @@ sim_bridge:
     hand_max_velocity: 6.0       # [rad/s] finger servo limit; the controller ramps its own setpoints
     world_frame: world           # frame of /camera/pose
     status_period: 10.0          # [s wall] progress log line; 0 = silent
-    qos_depth: 100
+    qos_depth: 1000               # reliable keep-last writers: ~4 s of 240 Hz a slow recorder may lag

@@ -13,7 +13,7 @@ standin_driver:
     render_without_subscribers: false
     world_frame: world             # frame of /camera/pose
     urdf_file: ""                  # joint limits; "" = installed urdf/cell.urdf, none = no limits
-    qos_depth: 100
+    qos_depth: 1000               # reliable keep-last writers: ~4 s of 240 Hz a slow recorder may lag
     # core: camera (= sim_cell.yaml camera)
     camera_width: 176
     camera_height: 144

@@ -8,4 +8,4 @@ tactile_preprocessor:
     onf_duration: 0.15     # [s] an active segment shorter than this is ONF ("touched briefly")
     num_zones: 16
     palm_zone: palm        # zone whose contact drives the palmar grasp reflex
-    qos_depth: 100
+    qos_depth: 1000        # reliable keep-last writers: ~4 s of 240 Hz a slow recorder may lag

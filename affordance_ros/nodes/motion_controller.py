@@ -102,6 +102,9 @@ class MotionController(Node):
         # loaded machine) then acts on fresh touch and joints instead of working through a
         # backlog. Deep queues here delayed the reflex by 0.3-1 s and lost slow grasps.
         input_depth = int(p("input_qos_depth", 5).value)
+        # Outputs are recorded: a reliable keep-last writer drops the oldest samples a slow
+        # reader has not acknowledged, so it keeps ~4 s of 240 Hz hand states.
+        output_depth = int(p("qos_depth", 1000).value)
         primitives_file = p("primitives_file", "").value
         self.kinematics = (ArmKinematics(urdf_file) if urdf_file
                            else ArmKinematics.from_sim_config(SimCellConfig()))
@@ -123,14 +126,13 @@ class MotionController(Node):
             except ValueError as exc:
                 self.get_logger().error(str(exc))
 
-        qos = stream_qos(100)
+        qos = stream_qos(max(1, output_depth))
         self.traj_pub = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory",
                                               stream_qos(10))
         self.hand_pub = self.create_publisher(Float64MultiArray, "/hand_controller/commands",
                                               qos)
         self.state_pub = self.create_publisher(HandState, "/hand/state", qos)
-        self.event_pub = self.create_publisher(BehaviorEvent, "/behaviors/events",
-                                               stream_qos(100))
+        self.event_pub = self.create_publisher(BehaviorEvent, "/behaviors/events", qos)
         inputs = stream_qos(max(1, input_depth))
         self.create_subscription(JointState, "/joint_states", self.on_joint_states, inputs)
         self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, inputs)

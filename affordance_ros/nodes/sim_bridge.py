@@ -64,7 +64,7 @@ class SimBridge(Node):
         self.hand_max_velocity = float(p("hand_max_velocity", 6.0).value)  # 0 = sim config
         self.world_frame = p("world_frame", "world").value
         self.status_period = float(p("status_period", 10.0).value)  # [s wall] 0 = silent
-        depth = p("qos_depth", 100).value
+        depth = p("qos_depth", 1000).value
 
         config = SimCellConfig.from_yaml(config_file) if config_file else SimCellConfig()
         self.cell = SimCell(config, seed=seed)

@@ -72,7 +72,7 @@ class StandinDriver(Node):
         self.render_without_subscribers = p("render_without_subscribers", False).value
         self.world_frame = p("world_frame", "world").value
         urdf_file = p("urdf_file", "").value  # "" = installed urdf/cell.urdf; "none" = no limits
-        depth = p("qos_depth", 100).value
+        depth = p("qos_depth", 1000).value
 
         limits = None
         if urdf_file != "none":

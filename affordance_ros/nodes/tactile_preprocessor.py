@@ -23,7 +23,7 @@ class TactilePreprocessor(Node):
     def __init__(self):
         super().__init__("tactile_preprocessor")
         config = declare_config(self, TactileConfig)
-        depth = self.declare_parameter("qos_depth", 100).value
+        depth = self.declare_parameter("qos_depth", 1000).value
         self.perception = TouchPerception(config)
         self.rejected = 0
         qos = stream_qos(depth)
