@@ -45,6 +45,15 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.timeout(SMOKE_TIMEOUT + 300))
         elif "phase1_batch_run" in fixtures:
             item.add_marker(pytest.mark.xdist_group("phase1_batch"))
+            item.add_marker(pytest.mark.slow)
+        elif _uses_module_fixture(item):  # e.g. a learning run several tests check
+            item.add_marker(pytest.mark.xdist_group(item.path.name))
+
+
+def _uses_module_fixture(item) -> bool:
+    info = getattr(item, "_fixtureinfo", None)
+    return info is not None and any(
+        defs and defs[-1].scope == "module" for defs in info.name2fixturedefs.values())
 
 
 def pytest_unconfigure(config):
