@@ -1,5 +1,5 @@
 # Effect categories and /predict_effect (paper Phase II). Mirrors
-# affordance_ros.core.affordance_learning.LearningConfig under "learning.".
+# affordance_ros.core.phase2.learning.LearningConfig under "learning.".
 affordance_learner:
   ros__parameters:
     model_path: ""            # .npz model to load at start ('' = none until ~/train)

@@ -1,5 +1,5 @@
 # Experiment orchestrator (affordance_ros explorer). Phase I settings (phase1.*) equal
-# affordance_ros.core.phase1.Phase1Config; the batch mode (python -m
+# affordance_ros.core.phase1.exploration.Phase1Config; the batch mode (python -m
 # affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
 explorer:
   ros__parameters:
@@ -19,7 +19,7 @@ explorer:
       reflex_disable_probability: 0.3   # trials whose reflex is disabled at a random moment
       position_jitter: 0.005     # [m] object placement error (x, y)
       yaw_jitter: 0.05           # [rad]
-    phase2:                      # = affordance_ros.core.phase2.Phase2Config
+    phase2:                      # = affordance_ros.core.phase2.exploration.Phase2Config
       preset: ""                 # quick (150/30/30) | default (600/120/120) | paper (2000/400/400)
       seed: 0
       boxes: 600

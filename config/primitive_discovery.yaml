@@ -1,5 +1,5 @@
 # Phase I primitive discovery (affordance_ros primitive_discovery). Discovery settings equal
-# affordance_ros.core.discovery.DiscoveryConfig.
+# affordance_ros.core.phase1.discovery.DiscoveryConfig.
 primitive_discovery:
   ros__parameters:
     output_dir: affordance_output/phase1   # executions.jsonl (append-only), primitives.json,

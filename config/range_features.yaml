@@ -60,7 +60,7 @@ range_features:
     publish_debug_image: true      # /perception/debug_image (bgr8), only while subscribed
     warning_throttle_sec: 5.0      # malformed or incomplete frames: one warning per period
     sync_queue_size: 10            # incomplete depth/confidence/camera_info stamps kept
-    # robot self-filter (core.robot_self_filter): pixels whose depth lies on one of the robot's
+    # robot self-filter (core.perception.robot_self_filter): pixels whose depth lies on one of the robot's
     # links (URDF collision shapes posed by /joint_states, projected with camera_info and
     # /camera/pose) are treated as no return before Algorithm 1
     self_filter: true

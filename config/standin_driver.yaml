@@ -1,7 +1,7 @@
 # Stand-in for the Motoman / Gifu / SR-4000 drivers (affordance_ros standin_driver): kinematic
 # arm + hand, all-false tactile zones, a ray-cast range camera. Not the simulator: wall-clock
 # ROS time (no /clock), no sim-only services. Fields below "core" mirror
-# affordance_ros.core.standin.StandinConfig (test/core/test_standin.py keeps them equal and
+# affordance_ros.core.drivers.standin.StandinConfig (test/core/test_standin.py keeps them equal and
 # equal to config/sim_cell.yaml). Units: m, rad, s, Hz; world frame of the sim cell (+z up).
 standin_driver:
   ros__parameters:

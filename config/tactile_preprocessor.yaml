@@ -1,4 +1,4 @@
-# Touch perception (paper Sec. II-B-1). Mirrors affordance_ros.core.tactile.TactileConfig.
+# Touch perception (paper Sec. II-B-1). Mirrors affordance_ros.core.perception.tactile.TactileConfig.
 tactile_preprocessor:
   ros__parameters:
     window_size: 50        # N of the Gaussian window G(N, sigma) [samples]; its first half is used

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Exploration throughput in batch mode (in-process PyBullet, no DDS): Phase I swing-hand
-executions/min (core.phase1.run_phase1_batch) and Phase II grasp trials/min
-(core.phase2.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
+executions/min (core.phase1.exploration.run_phase1_batch) and Phase II grasp trials/min
+(core.phase2.exploration.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
 
 Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
 trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered
@@ -26,8 +26,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from affordance_ros.core.discovery import discover_primitives, load_primitives  # noqa: E402
-from affordance_ros.core.phase1 import (  # noqa: E402
+from affordance_ros.core.phase1.discovery import discover_primitives, load_primitives  # noqa: E402
+from affordance_ros.core.phase1.exploration import (  # noqa: E402
     Phase1Config,
     load_phase1_dataset,
     run_phase1_batch,
@@ -53,7 +53,7 @@ def phase1_runs(trials: int, runs: int, workers: list[int], tmp: Path) -> tuple[
 
 
 def find_grasp(primitives_file: str | None, datasets: list[Path], tmp: Path):
-    from affordance_ros.core.phase2 import select_primitive
+    from affordance_ros.core.phase2.exploration import select_primitive
 
     if primitives_file:
         return select_primitive(load_primitives(primitives_file), GRASP_SIGNATURE)
@@ -95,7 +95,7 @@ def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path
     """trials/min per worker count, and the physics floor: the stepSimulation time of the
     1-worker runs (in this process), i.e. trials/min if planning, tactile, reflex, rendering,
     perception and world setup were free (None without a 1-worker run)."""
-    from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_batch
 
     rates = {w: [] for w in workers}
     physics, steps, wall, executed = 0.0, 0, 0.0, 0

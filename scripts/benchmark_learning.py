@@ -25,15 +25,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sklearn.metrics import balanced_accuracy_score  # noqa: E402
 
-from affordance_ros.core.affordance_learning import (  # noqa: E402
+from affordance_ros.core.phase2.dataset import read_relations  # noqa: E402
+from affordance_ros.core.phase2.learning import (  # noqa: E402
     LearningConfig,
     learn_affordances,
     predictor_inputs,
     write_reports,
 )
-from affordance_ros.core.effect_predictor import EffectPredictor  # noqa: E402
-from affordance_ros.core.relation_dataset import read_relations  # noqa: E402
-from affordance_ros.core.synthetic_relations import generate_dataset  # noqa: E402
+from affordance_ros.core.phase2.predictor import EffectPredictor  # noqa: E402
+from affordance_ros.core.phase2.synthetic import generate_dataset  # noqa: E402
 
 
 def percentile_ms(samples, q):

@@ -34,9 +34,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_x, rot_z  # noqa: E402
 from affordance_ros.core.perception import RangeFeatureExtractor  # noqa: E402
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
-from affordance_ros.core.sim.geometry import matrix_to_quaternion, rot_x, rot_z  # noqa: E402
 
 SCENE_OBJECTS = [  # (shape, dims [m], (x, y), rotation)
     ("box", (0.20, 0.16, 0.14), (0.65, 0.0), rot_z(math.radians(35))),
@@ -78,9 +78,9 @@ FILTER_SCENES = {  # name: palm position (None = rest pose), palm approach axis,
 def time_self_filter(cell: SimCell, extractor: RangeFeatureExtractor, frames: int, runs: int,
                      renders: int) -> dict:
     """Per scene: {without, with, filter} x {wall, cpu} medians [ms] over `runs` runs."""
-    from affordance_ros.core.robot_self_filter import RobotSelfFilter
-    from affordance_ros.core.sim.geometry import frame_from_axes
-    from affordance_ros.core.sim.urdf_gen import cell_urdf
+    from affordance_ros.core.cell.geometry import frame_from_axes
+    from affordance_ros.core.cell.urdf import cell_urdf
+    from affordance_ros.core.perception.robot_self_filter import RobotSelfFilter
 
     body = RobotSelfFilter(cell_urdf(cell.config))
     pose = cell.camera_pose()

@@ -46,8 +46,12 @@ def grasp_success(grasp, carry, trials: int, seed: int) -> float:
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.discovery import discover_primitives, table_report
-    from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
+    from affordance_ros.core.phase1.discovery import discover_primitives, table_report
+    from affordance_ros.core.phase1.exploration import (
+        Phase1Config,
+        load_phase1_dataset,
+        run_phase1_batch,
+    )
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])

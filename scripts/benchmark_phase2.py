@@ -44,9 +44,14 @@ def channel_summary(clustering) -> dict:
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.entity_features import CHANNEL_ORDER
-    from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.exploration import (
+        PRESETS,
+        Phase2Config,
+        run_phase2_batch,
+        select_primitive,
+    )
+    from affordance_ros.core.phase2.features import CHANNEL_ORDER
     from affordance_ros.tools.phase2_batch import (
         DEFAULT_PARAMS,
         learn,

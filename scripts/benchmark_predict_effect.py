@@ -54,8 +54,8 @@ def main() -> int:
     from std_srvs.srv import SetBool
 
     from affordance_interfaces.srv import PredictEffect
-    from affordance_ros.core.affordance_learning import LearningConfig, learn_affordances
-    from affordance_ros.core.synthetic_relations import generate_dataset
+    from affordance_ros.core.phase2.learning import LearningConfig, learn_affordances
+    from affordance_ros.core.phase2.synthetic import generate_dataset
     from affordance_ros.tools.graph import GraphProbe, NodeProcess, isolated_domain
 
     data = generate_dataset(2800, seed=0)  # paper size, the node's default learning settings

@@ -34,7 +34,7 @@ def publisher_main(duration: float) -> int:
     from sensor_msgs.msg import CameraInfo, Image, JointState
 
     from affordance_interfaces.msg import TactileContacts
-    from affordance_ros.core.hand_model import JOINT_NAMES, TACTILE_ZONES
+    from affordance_ros.core.cell.hand import JOINT_NAMES, TACTILE_ZONES
     from affordance_ros.nodes.common import stream_qos
     from affordance_ros.nodes.conversions import array_to_image
 

@@ -20,9 +20,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from affordance_ros.core.hand_model import FIST, hand_vector  # noqa: E402
+from affordance_ros.core.cell.geometry import frame_from_axes, matrix_to_quaternion  # noqa: E402
+from affordance_ros.core.cell.hand import FIST, hand_vector  # noqa: E402
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
-from affordance_ros.core.sim.geometry import frame_from_axes, matrix_to_quaternion  # noqa: E402
 
 PALM_DOWN = matrix_to_quaternion(frame_from_axes([0, 0, -1], [1, 0, 0]))
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Tactile throughput: samples/s through core.tactile.TouchPerception (in-process) and through
-the tactile_preprocessor node over DDS.
+"""Tactile throughput: samples/s through core.perception.tactile.TouchPerception (in-process)
+and through the tactile_preprocessor node over DDS.
 
 Core: the scripted contact streams (slow grasp, fast hit, no contact, glitch) cycled for
 --samples samples per run, with the 16 forces and zone names the node passes; median over
@@ -24,9 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from affordance_ros.core import tactile_scenarios as sc  # noqa: E402
-from affordance_ros.core.hand_model import TACTILE_ZONES  # noqa: E402
-from affordance_ros.core.tactile import TouchPerception  # noqa: E402
+from affordance_ros.core.cell.hand import TACTILE_ZONES  # noqa: E402
+from affordance_ros.core.perception import tactile_scenarios as sc  # noqa: E402
+from affordance_ros.core.perception.tactile import TouchPerception  # noqa: E402
 
 
 def contact_cycle() -> np.ndarray:

@@ -31,8 +31,8 @@ GRASP_SIGNATURE = "open off->on reflex towards_object"
 
 def main(argv=None) -> int:
     import affordance_ros.core.motion as motion
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.phase2 import (
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.exploration import (
         Phase2Config,
         phase2_trials,
         run_phase2_trial,

@@ -28,13 +28,13 @@ import numpy as np  # noqa: E402
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.features import CHANNEL_ORDER
+    from affordance_ros.core.phase2.learning import (
         LearningConfig,
         make_clustering,
         predictor_inputs,
     )
-    from affordance_ros.core.entity_features import CHANNEL_ORDER
-    from affordance_ros.core.relation_dataset import read_relations
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("datasets", nargs="+", help="Phase II relations.jsonl files")

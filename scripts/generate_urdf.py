@@ -15,8 +15,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from affordance_ros.core.sim.config import SimCellConfig  # noqa: E402
-from affordance_ros.core.sim.urdf_gen import cell_urdf, table_urdf  # noqa: E402
+from affordance_ros.core.cell.config import SimCellConfig  # noqa: E402
+from affordance_ros.core.cell.urdf import cell_urdf, table_urdf  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

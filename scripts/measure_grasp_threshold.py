@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from affordance_ros.core.cell.config import SimCellConfig  # noqa: E402
 from affordance_ros.core.motion import MotionConfig  # noqa: E402
 from affordance_ros.core.motion.execution import (  # noqa: E402
     DEFAULT_TRIAL_OBJECT,
@@ -31,7 +32,6 @@ from affordance_ros.core.motion.execution import (  # noqa: E402
     run_swing_hand_trial,
 )
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
-from affordance_ros.core.sim.config import SimCellConfig  # noqa: E402
 
 
 def _value(text: str):

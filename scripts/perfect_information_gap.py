@@ -8,7 +8,7 @@ balanced splits (each with its own C, gamma search).
 
 Inputs (each + alpha): computed f0 (32 entries); perfect (type one-hot, dimensions, half
 extents along / across the approach and vertically, the orientation moments in the approach
-frame: core.effect_predictor.approach_moments); perfect + the object's world rotation
+frame: core.phase2.predictor.approach_moments); perfect + the object's world rotation
 matrix; perfect + f0's shape channel (27: visible surfaces' pixel counts, sizes, normals);
 computed without f0's shape channel. Categories are learned with the run's seed, as
 benchmark_phase2 does. If perfect + f0 shape closes the gap and the rotation
@@ -26,15 +26,15 @@ import numpy as np
 def main(argv=None) -> int:
     from scipy.spatial.transform import Rotation
 
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.features import CHANNELS
+    from affordance_ros.core.phase2.learning import (
         LearningConfig,
         learn_affordances,
         perfect_inputs,
         predictor_inputs,
         split_accuracies,
     )
-    from affordance_ros.core.entity_features import CHANNELS
-    from affordance_ros.core.relation_dataset import read_relations
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("datasets", nargs="+")

@@ -62,7 +62,7 @@ def instrument(cell, mode: str, k: int, servo_cap: float | None) -> None:
 
 def run_trial(spec, mode: str, k: int, servo_cap: float | None = None
               ) -> tuple[list[str], str]:
-    from affordance_ros.core.phase1 import run_batch_trial
+    from affordance_ros.core.phase1.exploration import run_batch_trial
     from affordance_ros.core.sim import SimCell
 
     with SimCell() as cell:
@@ -76,11 +76,11 @@ def run_grasp(speed: float, mode: str, k: int, servo_cap: float | None = None
     """The grasp primitive (open, off->on, reflex, towards the object) at parent speed V,
     alpha 0, on the box at the object spot: stops on touch ON and holds, as motion_controller
     executes it."""
-    from affordance_ros.core.discovery import Primitive
     from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
     from affordance_ros.core.motion.primitives import plan_primitive
+    from affordance_ros.core.perception.tactile import TouchPerception
+    from affordance_ros.core.phase1.discovery import Primitive
     from affordance_ros.core.sim import SimCell
-    from affordance_ros.core.tactile import TouchPerception
 
     grasp = Primitive("grasp", "open", "off", "on", True, "towards_object", (0, 0), (0, 0),
                       5, 5, "", (speed, speed), speed)
@@ -101,7 +101,7 @@ def run_grasp(speed: float, mode: str, k: int, servo_cap: float | None = None
 
 
 def main() -> int:
-    from affordance_ros.core.phase1 import Phase1Config, trial_spec
+    from affordance_ros.core.phase1.exploration import Phase1Config, trial_spec
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=551, help="Phase I run seed")

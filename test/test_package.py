@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from affordance_ros.core.tactile import TactileConfig
+from affordance_ros.core.perception.tactile import TactileConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 

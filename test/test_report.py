@@ -15,13 +15,13 @@ pytestmark = pytest.mark.sim
 
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory, phase1_batch_run):
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.learning import (
         LearningConfig,
         learn_affordances,
         write_reports,
     )
-    from affordance_ros.core.scene_figure import demo_scene_figure
-    from affordance_ros.core.synthetic_relations import generate_dataset
+    from affordance_ros.core.phase2.synthetic import generate_dataset
+    from affordance_ros.core.report.scene_figure import demo_scene_figure
 
     root = tmp_path_factory.mktemp("run")
     p1 = phase1_batch_run
@@ -40,7 +40,7 @@ def _md_images(md: str) -> list[str]:
 
 
 def test_full_report(outputs, tmp_path):
-    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.phase1.discovery import load_primitives
     from affordance_ros.tools.benchmark import graph_throughput, result
     from affordance_ros.tools.report import write_report
 

@@ -1,5 +1,5 @@
 """affordance_learner: effect categories and the /predict_effect service. Thin adapter around
-core.effect_model.EffectModel (prediction) and core.affordance_learning (training).
+core.phase2.model.EffectModel (prediction) and core.phase2.learning (training).
 
 * loads `model_path` at start (if set); `~/train` (std_srvs/Trigger) learns a new model from
   `dataset_path` (a relation-instance JSON Lines file) or, when that is empty, from the relation
@@ -34,22 +34,22 @@ from affordance_interfaces.msg import (
     TouchSignal,
 )
 from affordance_interfaces.srv import CategorizeEffect, PredictEffect
-from affordance_ros.core.affordance_learning import (
-    LearningConfig,
-    LearningError,
-    learn_affordances,
-    resplit_note,
-    write_reports,
-)
-from affordance_ros.core.effect_model import EffectModel, ModelFormatError, ModelInputError
-from affordance_ros.core.entity_features import ENTITY_LENGTH, entity_vector
-from affordance_ros.core.relation_dataset import (
+from affordance_ros.core.phase2.dataset import (
     DatasetError,
     RelationDataset,
     RelationRecord,
     RelationWriter,
     read_relations,
 )
+from affordance_ros.core.phase2.features import ENTITY_LENGTH, entity_vector
+from affordance_ros.core.phase2.learning import (
+    LearningConfig,
+    LearningError,
+    learn_affordances,
+    resplit_note,
+    write_reports,
+)
+from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
 from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
 
 

@@ -12,6 +12,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 
@@ -75,9 +76,14 @@ async def sleep_wall(node, seconds: float, clock) -> None:
     await future
 
 
+class SetupError(RuntimeError):
+    """A configuration the node cannot start with (already logged)."""
+
+
 def declare_config(node, config_cls, prefix: str = ""):
     """Declare one ROS parameter per dataclass field (defaults from the dataclass) and return
-    the config built from the parameter values, so YAML files and core defaults share names."""
+    the config built from the parameter values, so YAML files and core defaults share names.
+    An empty tuple default is declared as a string array (an empty list has no type)."""
     values = {}
     for f in dataclasses.fields(config_cls):
         if f.default is not dataclasses.MISSING:
@@ -86,12 +92,14 @@ def declare_config(node, config_cls, prefix: str = ""):
             default = f.default_factory()
         else:
             raise TypeError(f"{config_cls.__name__}.{f.name} has no default")
-        if isinstance(default, tuple):
-            default = list(default)
         name = prefix + f.name
-        values[f.name] = node.declare_parameter(name, default).value
-        if isinstance(f.default, tuple):
-            values[f.name] = tuple(values[f.name])
+        if isinstance(default, tuple) and not default:
+            value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY).value
+            values[f.name] = default if value is None else tuple(value)
+            continue
+        value = node.declare_parameter(
+            name, list(default) if isinstance(default, tuple) else default).value
+        values[f.name] = tuple(value) if isinstance(default, tuple) else value
     return config_cls(**values)
 
 

@@ -93,7 +93,7 @@ def camera_info_intrinsics(msg) -> tuple[float, float, float, float, int, int]:
     return float(fx), float(fy), float(cx), float(cy), int(msg.width), int(msg.height)
 
 
-# --- behaviour primitives (core.discovery.Primitive <-> BehaviorPrimitive) -------------------
+# --- behaviour primitives (core.phase1.discovery.Primitive <-> BehaviorPrimitive) -----------
 
 _TOUCH_CODES = {"off": 0, "on": 1, "onf": 2}
 _DIRECTION_CODES = {"towards_object": 1, "towards_self": 2}
@@ -130,7 +130,7 @@ def primitives_from_array(msg, on_error) -> list:
 
 def primitive_from_msg(m):
     """A core Primitive from a BehaviorPrimitive; ValueError on unknown codes."""
-    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.phase1.discovery import Primitive
 
     touch = {v: k for k, v in _TOUCH_CODES.items()}
     direction = {v: k for k, v in _DIRECTION_CODES.items()}

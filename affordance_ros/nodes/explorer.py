@@ -1,15 +1,15 @@
 """explorer: the experiment orchestrator. Runs the Phase I and Phase II trials through the
 node graph.
 
-Phase I: for every trial of core.phase1.trial_specs (the same seeded trials the batch mode
-runs) it resets the cell and places the small object (sim: sim_bridge ~/reset and
+Phase I: for every trial of core.phase1.exploration.trial_specs (the same seeded trials the batch
+mode runs) it resets the cell and places the small object (sim: sim_bridge ~/reset and
 ~/spawn_object; hardware, `operator_mode`: it waits until an operator has placed the object
 and called ~/object_placed), resets the touch filter, and sends swing_hand to the
 motion_controller's ~/execute_behavior action. primitive_discovery records the executions from
 the streams; at the end the explorer asks it to run discovery (~/run_discovery).
 
-Phase II: for every trial of core.phase2.phase2_trials (objects of random shape, size and
-orientation; random approach direction alpha) it places the object (sim) or waits for the
+Phase II: for every trial of core.phase2.exploration.phase2_trials (objects of random shape, size
+and orientation; random approach direction alpha) it places the object (sim) or waits for the
 operator, perceives f0 from /perception/objects (the object nearest the spot, in the world
 frame of /camera/pose) and the convolved touch C from /tactile/signal, executes the discovered
 grasp primitive (selected by its signature, `phase2.behavior_signature`) aimed at the perceived
@@ -54,20 +54,20 @@ from affordance_interfaces.srv import (
     RunDiscovery,
     SpawnObject,
 )
-from affordance_ros.core.discovery import table_report
-from affordance_ros.core.entity_features import entity_vector
-from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter
 from affordance_ros.core.motion.execution import placement_jitter
 from affordance_ros.core.perception.stages import as_pose
-from affordance_ros.core.phase1 import Phase1Config, trial_specs
-from affordance_ros.core.phase2 import (
+from affordance_ros.core.phase1.discovery import table_report
+from affordance_ros.core.phase1.exploration import Phase1Config, trial_specs
+from affordance_ros.core.phase2.dataset import RelationRecord, RelationWriter
+from affordance_ros.core.phase2.exploration import (
     Phase2Config,
     feature_change,
     half_extent_from_widths,
     phase2_trials,
     select_primitive,
 )
-from affordance_ros.core.relation_dataset import RelationRecord, RelationWriter
+from affordance_ros.core.phase2.features import entity_vector
+from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
     ACK_TIMEOUT,
     declare_config,
@@ -415,7 +415,8 @@ class Explorer(Node):
             goal.target_half_extent = half_extent_from_widths([s.width for s in obj0.surfaces])
         result = await self.execute(goal)
         # C after = the touch when the grasp ends (the hand still on the object); the object
-        # features after = the scene once the arm is home and no longer hides it (core.phase2)
+        # features after = the scene once the arm is home and no longer hides it
+        # (core.phase2.exploration)
         touch_after = self.convolved_touch
         home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
         obj1, settled = await self.perceive_stable()

@@ -35,8 +35,8 @@ from affordance_interfaces.msg import (
     HandState,
     TouchSignal,
 )
-from affordance_ros.core.discovery import load_primitives
-from affordance_ros.core.hand_model import ARM_JOINT_NAMES, HAND_JOINT_NAMES
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, HAND_JOINT_NAMES
 from affordance_ros.core.motion import (
     ArmKinematics,
     GraspReflex,
@@ -47,9 +47,9 @@ from affordance_ros.core.motion import (
 )
 from affordance_ros.core.motion.primitives import HOME_BEHAVIOR, plan_home, plan_primitive
 from affordance_ros.core.motion.swing_hand import Direction
-from affordance_ros.core.phase1 import swing_disable_time
-from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.tactile import TouchSample, TouchState
+from affordance_ros.core.perception.tactile import TouchSample, TouchState
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase1.exploration import swing_disable_time
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
@@ -119,7 +119,7 @@ class MotionController(Node):
         self.palm_velocity = np.zeros(3)
         self._arm_index = self._hand_index = None
         self._names_seen: list[str] = []
-        self.primitives = {}  # name -> core.discovery.Primitive
+        self.primitives = {}  # name -> core.phase1.discovery.Primitive
         if primitives_file:
             try:
                 self.set_primitives(load_primitives(primitives_file), primitives_file)

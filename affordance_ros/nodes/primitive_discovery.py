@@ -1,9 +1,9 @@
 """primitive_discovery: Phase I behaviour-primitive discovery over the node graph.
 
 Listens to /tactile/signal, /hand/state and /behaviors/events, assembles every swing-hand
-execution (core.execution_stream), appends it to the append-only executions dataset and, on
+execution (core.phase1.execution_stream), appends it to the append-only executions dataset and, on
 request (~/run_discovery, affordance_interfaces/RunDiscovery) or every `discover_every`
-executions, runs core.discovery on all executions so far: the primitives go out latched on
+executions, runs core.phase1.discovery on all executions so far: the primitives go out latched on
 /behaviors/primitives and into <output_dir>/primitives.json with the Table-I report and the
 Figure-5 plots. With `primitives_file` set it publishes that file's primitives at start.
 """
@@ -22,22 +22,22 @@ from affordance_interfaces.msg import (
     TouchSignal,
 )
 from affordance_interfaces.srv import RunDiscovery
-from affordance_ros.core.discovery import (
+from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     discover_primitives,
     load_primitives,
     table_report,
 )
-from affordance_ros.core.execution_feed import (
+from affordance_ros.core.phase1.execution_feed import (
     execution_record,
     feed_event,
     feed_hand_state,
     feed_touch,
     write_discovery_outputs,
 )
-from affordance_ros.core.execution_stream import ExecutionAssembler
-from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter
-from affordance_ros.core.phase1 import Phase1Config, dataset_header, load_phase1_dataset
+from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
+from affordance_ros.core.phase1.exploration import Phase1Config, dataset_header, load_phase1_dataset
+from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
@@ -97,7 +97,8 @@ class PrimitiveDiscovery(Node):
                                f"output {self.output_dir}")
 
     # ------------------------------------------------------------------ streams
-    # (core.execution_feed: the same translation core.offline replays a recording through)
+    # (core.phase1.execution_feed: the same translation core.offline.sessions replays a
+    # recording through)
     def on_touch(self, msg: TouchSignal) -> None:
         feed_touch(self.assembler, msg)
 

@@ -5,9 +5,9 @@ With `use_camera_pose` the latched /camera/pose (camera optical frame in the wor
 region of interest on the table in world coordinates; until it arrives (or without it) the
 extractor uses its camera-frame box and fits the table plane.
 
-With `self_filter` the robot's own links are masked first (core.robot_self_filter): the URDF's
-collision shapes, posed by the /joint_states interpolated at the image stamp (or the sample
-nearest to it, within `joint_state_tolerance`) through the motion controller's forward
+With `self_filter` the robot's own links are masked first (core.perception.robot_self_filter):
+the URDF's collision shapes, posed by the /joint_states interpolated at the image stamp (or the
+sample nearest to it, within `joint_state_tolerance`) through the motion controller's forward
 kinematics, projected with
 camera_info and /camera/pose; /joint_states is read when a frame comes (_JointStateReader), and
 a frame newer than every joint state waits a little for the next one (WAIT_TICKS). No
@@ -37,9 +37,9 @@ from affordance_ros.core.perception import (
     RangeFeaturesConfig,
     debug_image,
 )
+from affordance_ros.core.perception.robot_self_filter import RobotSelfFilter
 from affordance_ros.core.perception.self_filter import SelfFilterConfig, URDFGeometryError
-from affordance_ros.core.robot_self_filter import RobotSelfFilter
-from affordance_ros.core.sync import JointStateHistory, StampSynchronizer
+from affordance_ros.core.perception.sync import JointStateHistory, StampSynchronizer
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,

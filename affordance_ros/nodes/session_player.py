@@ -23,15 +23,20 @@ from rclpy.parameter import Parameter
 from affordance_ros.core.recording import BagError, TopicFilter, adapt_to_offers, open_bag
 from affordance_ros.core.recording.config import PlayerConfig
 from affordance_ros.core.recording.playback import Pacer, playback_events
-from affordance_ros.nodes.common import ACK_TIMEOUT, run_node, wait_for_acks
-from affordance_ros.nodes.session_recorder import SetupError, declare_config_lists
-from affordance_ros.tools.bag import MessageTypeError, message_class, qos_request
+from affordance_ros.nodes.bag_io import MessageTypeError, message_class, qos_request
+from affordance_ros.nodes.common import (
+    ACK_TIMEOUT,
+    SetupError,
+    declare_config,
+    run_node,
+    wait_for_acks,
+)
 
 
 class SessionPlayer(Node):
     def __init__(self, overrides: list[Parameter] | None = None):
         super().__init__("session_player", parameter_overrides=overrides or [])
-        self.config = cfg = declare_config_lists(self, PlayerConfig)
+        self.config = cfg = declare_config(self, PlayerConfig)
         log = self.get_logger()
         self.failed = False
         if not cfg.bag:

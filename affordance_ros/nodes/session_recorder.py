@@ -11,13 +11,11 @@ chunks stay readable (`python -m affordance_ros.tools.bag recover <dir>` rewrite
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from affordance_ros.core.recording import (
     BagError,
@@ -28,32 +26,14 @@ from affordance_ros.core.recording import (
     is_hidden_topic,
 )
 from affordance_ros.core.recording.config import RecorderConfig
-from affordance_ros.nodes.common import run_node
-from affordance_ros.tools.bag import MessageTypeError, message_class, qos_from_rclpy, qos_request
-
-
-class SetupError(RuntimeError):
-    """A configuration the node cannot start with (already logged)."""
-
-
-def declare_config_lists(node: Node, config_cls):
-    """declare_config for dataclasses with tuple-of-str fields (declared as string arrays: an
-    empty default has no type of its own)."""
-    values = {}
-    for f in dataclasses.fields(config_cls):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        if isinstance(default, tuple):
-            value = node.declare_parameter(f.name, Parameter.Type.STRING_ARRAY).value
-            values[f.name] = tuple(value) if value is not None else default
-        else:
-            values[f.name] = node.declare_parameter(f.name, default).value
-    return config_cls(**values)
+from affordance_ros.nodes.bag_io import MessageTypeError, message_class, qos_from_rclpy, qos_request
+from affordance_ros.nodes.common import SetupError, declare_config, run_node
 
 
 class SessionRecorder(Node):
     def __init__(self):
         super().__init__("session_recorder")
-        self.config = cfg = declare_config_lists(self, RecorderConfig)
+        self.config = cfg = declare_config(self, RecorderConfig)
         log = self.get_logger()
         try:
             self.selection = TopicFilter.create(cfg.topics, cfg.regex, cfg.exclude)

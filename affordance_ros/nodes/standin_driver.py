@@ -11,7 +11,7 @@ the sim-only services. It publishes and follows the driver topics of docs/hardwa
   and the latched /camera/pose: the sim camera's intrinsics and mount, ray-cast against the
   table and the objects an operator placed with ~/place_object (removed by ~/clear_objects).
 
-Core: affordance_ros/core/standin.py.
+Core: affordance_ros/core/drivers/standin.py.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from affordance_interfaces.msg import ObjectState, TactileContacts
 from affordance_interfaces.srv import SpawnObject
-from affordance_ros.core.standin import (
+from affordance_ros.core.drivers.standin import (
     CAMERA_FRAME,
     KinematicRobot,
     ObjectTable,

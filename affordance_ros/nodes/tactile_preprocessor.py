@@ -1,5 +1,5 @@
 """tactile_preprocessor: /tactile/contacts -> /tactile/signal (every sample) and
-/tactile/touch_state (each change). Thin adapter around core.tactile.TouchPerception."""
+/tactile/touch_state (each change). Thin adapter around core.perception.tactile.TouchPerception."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
-from affordance_ros.core.tactile import TactileConfig, TactileInputError, TouchPerception
+from affordance_ros.core.perception.tactile import TactileConfig, TactileInputError, TouchPerception
 from affordance_ros.nodes.common import (
     declare_config,
     run_node,

@@ -172,7 +172,7 @@ def position(p) -> np.ndarray:
 
 
 def camera_to_world(pose_msg, point) -> np.ndarray:
-    from affordance_ros.core.sim.geometry import quaternion_to_matrix
+    from affordance_ros.core.cell.geometry import quaternion_to_matrix
 
     q = pose_msg.pose.orientation
     return quaternion_to_matrix([q.x, q.y, q.z, q.w]) @ point + position(pose_msg.pose.position)
@@ -299,8 +299,8 @@ def plan_release_time(speed: float) -> tuple[float, str]:
     """Plan the slow swing in-process (the controller's core and its installed config) and
     pick the middle of the withdraw phase: the object is in the hand then, the reflex is
     disabled and the hand opens on the way back."""
+    from affordance_ros.core.cell.config import SimCellConfig
     from affordance_ros.core.motion import ArmKinematics, MotionConfig, plan_swing_hand
-    from affordance_ros.core.sim.config import SimCellConfig
 
     config = MotionConfig.from_yaml(config_file("motion_controller"))
     kinematics = ArmKinematics.from_sim_config(SimCellConfig())

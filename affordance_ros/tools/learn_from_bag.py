@@ -10,7 +10,7 @@ offline primitives are compared with them. --phase2 rebuilds the relation-instan
 reports/). Neither flag: every phase whose topics the bag holds. Settings come from the nodes'
 YAML files (config/primitive_discovery.yaml, config/affordance_learner.yaml "learning"), so
 the result is what the live nodes compute. DIR/summary.json holds the counts and comparisons.
-Core: affordance_ros.core.offline.
+Core: affordance_ros.core.offline.sessions.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from affordance_ros.core.offline import (
+from affordance_ros.core.offline.sessions import (
     PHASE1_TOPICS,
     PHASE2_TOPICS,
     PRIMITIVES_TOPIC,
@@ -40,7 +40,7 @@ from affordance_ros.core.offline import (
     rebuild_relations,
 )
 from affordance_ros.core.recording import BagError, open_bag
-from affordance_ros.tools.bag import MessageTypeError
+from affordance_ros.nodes.bag_io import MessageTypeError
 
 EXPECTED_TYPES = {
     "/tactile/signal": "affordance_interfaces/msg/TouchSignal",
@@ -79,7 +79,7 @@ def check_topics(bag, topics: Iterable[str]) -> None:
 def read(bag, topics: tuple[str, ...], what: str, stats: OrderStats) -> Iterator:
     """(topic, log_time_ns, message) in log-time order, with progress lines and bad messages
     skipped (logged)."""
-    from affordance_ros.tools.bag import deserialize
+    from affordance_ros.nodes.bag_io import deserialize
 
     counts = bag.metadata.message_counts if bag.metadata else {}
     total = sum(counts.get(t, 0) for t in topics) or None
@@ -114,8 +114,8 @@ def read(bag, topics: tuple[str, ...], what: str, stats: OrderStats) -> Iterator
 
 def recorded_primitives(bag):
     """The latest /behaviors/primitives message of the recording (the live discovery)."""
+    from affordance_ros.nodes.bag_io import deserialize
     from affordance_ros.nodes.conversions import primitive_from_msg
-    from affordance_ros.tools.bag import deserialize
 
     last = None
     for m in bag.messages([PRIMITIVES_TOPIC]):
@@ -129,7 +129,7 @@ def run_phase1(bag, out: Path, settings: Phase1Settings, summary: dict) -> None:
     t0 = time.perf_counter()
     res = rebuild_phase1(read(bag, PHASE1_TOPICS, "Phase I", stats), out, settings,
                          source=f"recording {bag.path}", log=log)
-    from affordance_ros.core.discovery import table_report
+    from affordance_ros.core.phase1.discovery import table_report
 
     log(f"Phase I: {len(res.executions)} executions from "
         + ", ".join(f"{n} {t}" for t, n in res.counts.items())
@@ -154,7 +154,7 @@ def run_phase1(bag, out: Path, settings: Phase1Settings, summary: dict) -> None:
 
 
 def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) -> None:
-    from affordance_ros.core.affordance_learning import resplit_note
+    from affordance_ros.core.phase2.learning import resplit_note
 
     stats = OrderStats()
     log(f"Phase II: collecting {', '.join(PHASE2_TOPICS)}")
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
             log(f"discovery settings from {path}")
             run_phase1(bag, out / "phase1", settings, summary)
         if "phase2" in phases:
-            from affordance_ros.core.affordance_learning import LearningConfig
+            from affordance_ros.core.phase2.learning import LearningConfig
 
             path = Path(args.learning_config or default_config("affordance_learner.yaml"))
             params = dict(node_parameters(path, "affordance_learner").get("learning") or {})

@@ -20,15 +20,19 @@ from pathlib import Path
 
 import yaml
 
-from affordance_ros.core.discovery import (
+from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     discover_primitives,
     save_primitives,
     table_report,
 )
-from affordance_ros.core.jsonl_store import DatasetError
-from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
-from affordance_ros.core.phase1_report import write_phase1_report
+from affordance_ros.core.phase1.exploration import (
+    Phase1Config,
+    load_phase1_dataset,
+    run_phase1_batch,
+)
+from affordance_ros.core.phase1.report import write_phase1_report
+from affordance_ros.core.recording.jsonl import DatasetError
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
 

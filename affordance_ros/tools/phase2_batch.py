@@ -6,7 +6,7 @@
         [--no-learn]
 
 Writes <output>/relations.jsonl (append-only; rerunning resumes it), then learns: model.npz,
-Table II / III, confusion matrix, Figure 6 (core.affordance_learning). Settings default to the
+Table II / III, confusion matrix, Figure 6 (core.phase2.learning). Settings default to the
 explorer's YAML (section phase2.*); command-line values override them.
 """
 
@@ -20,8 +20,13 @@ from pathlib import Path
 
 import yaml
 
-from affordance_ros.core.discovery import load_primitives
-from affordance_ros.core.phase2 import PRESETS, Phase2Config, run_phase2_batch, select_primitive
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.exploration import (
+    PRESETS,
+    Phase2Config,
+    run_phase2_batch,
+    select_primitive,
+)
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
 SIGNATURE = "open off->on reflex towards_object"
@@ -47,12 +52,12 @@ def _progress(iterable, total):
 def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2, **config) -> dict:
     """Algorithm 2 + the effect predictor on `dataset`; model and reports into `out`.
     `config`: further LearningConfig fields (e.g. channels)."""
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.learning import (
         LearningConfig,
         learn_affordances,
         write_reports,
     )
-    from affordance_ros.core.relation_dataset import read_relations
 
     data = read_relations(dataset)
     t0 = time.perf_counter()
@@ -109,7 +114,7 @@ def main(argv=None) -> int:
                     print(f"effect predictor ({ev.name} features): balanced test accuracy "
                           f"{ev.test_balanced_accuracy:.3f}")
             if r.resplits:
-                from affordance_ros.core.affordance_learning import resplit_summary
+                from affordance_ros.core.phase2.learning import resplit_summary
 
                 print(resplit_summary(r.resplits, len(r.test_index)).replace("**", ""))
     except (ValueError, OSError) as exc:

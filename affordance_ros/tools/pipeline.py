@@ -83,8 +83,12 @@ class Stage:
 
 
 def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.phase2 import Phase2Config, run_phase2_batch, select_primitive
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.exploration import (
+        Phase2Config,
+        run_phase2_batch,
+        select_primitive,
+    )
     from affordance_ros.tools.cell_demo import config_file
     from affordance_ros.tools.graph import NodeProcess, NodeProcessError, isolated_domain
     from affordance_ros.tools.phase1_batch import main as phase1_batch_main
@@ -297,7 +301,7 @@ def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dic
 
     scene = None
     try:  # a range image of a Phase II-like scene with the detected objects and surfaces
-        from affordance_ros.core.scene_figure import demo_scene_figure
+        from affordance_ros.core.report.scene_figure import demo_scene_figure
 
         scene = out / "scene.png"
         demo_scene_figure(scene)

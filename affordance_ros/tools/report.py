@@ -16,9 +16,9 @@
 Inputs (each optional; a missing one gives its section a "not run" line, never an error):
 * phase1_dir: what `phase1_batch` / primitive_discovery write (primitives.json, table_i.csv,
   figure5_open.png, figure5_clenched.png, executions.jsonl for the grasp/hit threshold);
-* phase2_dir: what `core.affordance_learning.write_reports` writes (summary.md,
+* phase2_dir: what `core.phase2.learning.write_reports` writes (summary.md,
   table2_channels.csv, table3_categories.csv, confusion_matrix.csv/.png, learning_curve.csv/.png);
-* scene_png: a figure from `core.scene_figure` (render_scene_figure / demo_scene_figure);
+* scene_png: a figure from `core.report.scene_figure` (render_scene_figure / demo_scene_figure);
 * config: any (nested) dict; timings: {stage: seconds} (a value may also be a dict with
   "seconds" and other fields); benchmarks: benchmarks.json of `scripts/benchmark` (path, its
   folder, or the loaded dict); predict_checks: [{object, predicted, outcome, match, ...}];
@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from affordance_ros.core.report_doc import Doc
+from affordance_ros.core.report.doc import Doc
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_BENCHMARKS = REPO / "output" / "benchmarks" / "benchmarks.json"
@@ -116,7 +116,7 @@ def grasp_threshold(dataset_path: Path) -> dict | None:
     decision stump); with the bracketing speeds, the errors and the counts."""
     if not dataset_path.is_file():
         return None
-    from affordance_ros.core.phase1 import load_phase1_dataset
+    from affordance_ros.core.phase1.exploration import load_phase1_dataset
 
     try:
         ds = load_phase1_dataset(dataset_path)
@@ -240,7 +240,7 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
         doc.not_run("Phase I (no primitives.json)")
         rep.not_run.append("phase1")
         return
-    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.phase1.discovery import load_primitives
 
     try:
         primitives = load_primitives(prims_file)
@@ -318,7 +318,7 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
 
 
 def matches_paper_category(name: str, paper_name: str) -> bool:
-    """Whether a suggested category name (core.effects) is the paper's category: the same
+    """Whether a suggested category name (core.phase2.effects) is the paper's category: the same
     words up to a numbering suffix, "pushed (2)", and "and moved", which names a grasped
     object that also moved ("grasped and moved" is the paper's "grasped")."""
     base = re.sub(r" \(\d+\)$", "", name or "")
@@ -570,7 +570,7 @@ def main(argv=None) -> int:
     try:
         scene = args.scene
         if args.demo_scene:
-            from affordance_ros.core.scene_figure import demo_scene_figure
+            from affordance_ros.core.report.scene_figure import demo_scene_figure
 
             scene = Path(args.out) / "scene.png"
             Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from affordance_ros.core.tactile_scenarios import ALL_SCENARIOS, ContactScenario
+from affordance_ros.core.perception.tactile_scenarios import ALL_SCENARIOS, ContactScenario
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, isolated_domain
 
 STATE_NAMES = {0: "OFF", 1: "ON", 2: "ONF"}
@@ -49,7 +49,7 @@ def stream_scenarios(probe: GraphProbe, scenarios: list[ContactScenario],
     from std_srvs.srv import Trigger
 
     from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
-    from affordance_ros.core.hand_model import TACTILE_ZONES
+    from affordance_ros.core.cell.hand import TACTILE_ZONES
     from affordance_ros.nodes.common import sec_to_stamp, stamp_to_sec, stream_qos
 
     # Deep queues on our side: under CPU load this Python probe falls behind the node, and a

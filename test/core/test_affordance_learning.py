@@ -7,15 +7,15 @@ import zipfile
 import numpy as np
 import pytest
 
-from affordance_ros.core.affordance_learning import (
+from affordance_ros.core.phase2.effects import ChannelEffectClustering, describe_effect
+from affordance_ros.core.phase2.learning import (
     LearningConfig,
     LearningError,
     learn_affordances,
     write_reports,
 )
-from affordance_ros.core.effect_model import EffectModel, ModelFormatError, ModelInputError
-from affordance_ros.core.effects import ChannelEffectClustering, describe_effect
-from affordance_ros.core.synthetic_relations import generate_dataset, true_outcomes
+from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
+from affordance_ros.core.phase2.synthetic import generate_dataset, true_outcomes
 
 N = 1000
 SMALL = LearningConfig(n_train=600, n_test=160, n_opt=3, learning_curve=(60, 200, 400),
@@ -72,7 +72,7 @@ def test_predictor_accuracy_and_balanced_split(learned):
 
 
 def test_resplits_reevaluate_on_other_balanced_splits(learned, tmp_path):
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.learning import (
         perfect_inputs,
         predictor_inputs,
         split_accuracies,
@@ -120,7 +120,7 @@ def test_a_channel_subset_clusters_only_those_channels():
 
 
 def test_class_weight_split_trains_on_everything_but_the_balanced_test_set():
-    from affordance_ros.core.affordance_learning import balanced_split
+    from affordance_ros.core.phase2.learning import balanced_split
 
     y = np.repeat([0, 1, 2, -1], [40, 400, 120, 30])  # unequal categories, some discarded
     rng = np.random.default_rng(0)
@@ -236,7 +236,7 @@ def test_structureless_effects_give_no_categories():
 def test_saved_model_assigns_effects_like_the_fitted_clustering(learned, tmp_path):
     """An observed effect gets the same category from the saved model file (what the
     learner's ~/categorize_effect answers) as from the fitted clustering."""
-    from affordance_ros.core.effect_model import EffectModel, ModelInputError
+    from affordance_ros.core.phase2.model import EffectModel, ModelInputError
 
     ds, res = learned
     path = res.model.save(tmp_path / "m.npz")
@@ -252,7 +252,7 @@ def test_a_discarded_combination_keeps_its_suggested_name(tmp_path):
     """Inputs of the grasped-and-disappeared trials taken from random other trials: the effect
     is still found (the clusters are of effects) but cannot be predicted, so the check
     discards it, and the report names what it discarded."""
-    from affordance_ros.core.affordance_learning import predictor_inputs
+    from affordance_ros.core.phase2.learning import predictor_inputs
 
     ds = generate_dataset(N, seed=11)
     truth = np.array(true_outcomes(N, seed=11))

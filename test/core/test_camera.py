@@ -6,6 +6,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from affordance_ros.core.cell.config import CameraConfig
+from affordance_ros.core.cell.geometry import look_at_optical, matrix_to_quaternion
 from affordance_ros.core.sim.camera import (
     CameraIntrinsics,
     RangeCamera,
@@ -13,8 +15,6 @@ from affordance_ros.core.sim.camera import (
     project_points,
 )
 from affordance_ros.core.sim.cell import SimCell
-from affordance_ros.core.sim.config import CameraConfig
-from affordance_ros.core.sim.geometry import look_at_optical, matrix_to_quaternion
 
 pytestmark = pytest.mark.sim
 

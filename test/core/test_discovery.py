@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from affordance_ros.core.discovery import (
+from affordance_ros.core.perception.tactile import TouchState
+from affordance_ros.core.phase1.discovery import (
     TOWARDS_OBJECT,
     TOWARDS_SELF,
     DiscoveryConfig,
@@ -14,7 +15,6 @@ from affordance_ros.core.discovery import (
     segment_execution,
     table_report,
 )
-from affordance_ros.core.tactile import TouchState
 
 RATE = 240.0
 

@@ -6,7 +6,7 @@ from sklearn.base import clone
 from sklearn.datasets import make_classification
 from sklearn.svm import SVC
 
-from affordance_ros.core.effect_predictor import (
+from affordance_ros.core.phase2.predictor import (
     EffectPredictor,
     RBFDecision,
     perfect_features,

@@ -5,17 +5,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affordance_ros.core.hand_model import ARM_JOINT_NAMES
-from affordance_ros.core.motion.kinematics import ArmKinematics
-from affordance_ros.core.motion.swing_hand import approach_frame
-from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.sim.geometry import (
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import (
     frame_from_axes,
     matrix_to_quaternion,
     quaternion_angle,
     quaternion_to_matrix,
 )
-from affordance_ros.core.sim.urdf_gen import cell_urdf
+from affordance_ros.core.cell.hand import ARM_JOINT_NAMES
+from affordance_ros.core.cell.kinematics import ArmKinematics
+from affordance_ros.core.cell.urdf import cell_urdf
+from affordance_ros.core.motion.swing_hand import approach_frame
 
 ROOT = Path(__file__).resolve().parents[2]
 PALM_DOWN = matrix_to_quaternion(frame_from_axes([0, 0, -1], [1, 0, 0]))

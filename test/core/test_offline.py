@@ -1,5 +1,6 @@
-"""core.offline / core.execution_feed without ROS: log-time ordering, the nodes' YAML settings,
-and a replayed synthetic stream assembled as the assembler assembles it when fed directly."""
+"""core.offline.sessions / core.phase1.execution_feed without ROS: log-time ordering, the nodes'
+YAML settings, and a replayed synthetic stream assembled as the assembler assembles it when fed
+directly."""
 
 from __future__ import annotations
 
@@ -9,10 +10,7 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from affordance_ros.core.affordance_learning import LearningConfig
-from affordance_ros.core.discovery import DiscoveryConfig
-from affordance_ros.core.execution_feed import END_EVENTS, EVENT_STARTED
-from affordance_ros.core.offline import (
+from affordance_ros.core.offline.sessions import (
     OfflineError,
     OrderStats,
     Phase1Settings,
@@ -21,7 +19,10 @@ from affordance_ros.core.offline import (
     node_parameters,
     rebuild_phase1,
 )
-from affordance_ros.core.phase1 import load_phase1_dataset
+from affordance_ros.core.phase1.discovery import DiscoveryConfig
+from affordance_ros.core.phase1.execution_feed import END_EVENTS, EVENT_STARTED
+from affordance_ros.core.phase1.exploration import load_phase1_dataset
+from affordance_ros.core.phase2.learning import LearningConfig
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 

@@ -11,6 +11,12 @@ import math
 import numpy as np
 import pytest
 
+from affordance_ros.core.cell.geometry import (
+    matrix_to_quaternion,
+    quaternion_to_matrix,
+    rot_x,
+    rot_z,
+)
 from affordance_ros.core.perception import (
     FEATURE_LENGTH,
     RangeFeatureExtractor,
@@ -19,12 +25,6 @@ from affordance_ros.core.perception import (
     surface_permutations,
 )
 from affordance_ros.core.sim import SimCell
-from affordance_ros.core.sim.geometry import (
-    matrix_to_quaternion,
-    quaternion_to_matrix,
-    rot_x,
-    rot_z,
-)
 
 pytestmark = pytest.mark.sim
 

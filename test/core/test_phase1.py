@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from affordance_ros.core.discovery import ExecutionSeries, discover_primitives
-from affordance_ros.core.execution_stream import ExecutionAssembler
-from affordance_ros.core.jsonl_store import DatasetError, JsonlWriter, read_jsonl
-from affordance_ros.core.phase1 import (
+from affordance_ros.core.perception.tactile import TouchState
+from affordance_ros.core.phase1.discovery import ExecutionSeries, discover_primitives
+from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
+from affordance_ros.core.phase1.exploration import (
     Phase1Config,
     load_phase1_dataset,
     run_phase1_batch,
@@ -17,7 +17,7 @@ from affordance_ros.core.phase1 import (
     trial_spec,
     trial_specs,
 )
-from affordance_ros.core.tactile import TouchState
+from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter, read_jsonl
 
 FMT = "test/format"
 
@@ -141,7 +141,7 @@ def kinematics():
 
 
 def _primitive(direction, reflex=True, final="on", v=0.1):
-    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.phase1.discovery import Primitive
 
     return Primitive("p", "open", "off", final, reflex, direction, (0, 0), (0, 0), 5, 5,
                      "", (v * 0.5, v * 1.5), v)

@@ -1,11 +1,12 @@
 """Executing discovered primitives the way their Phase I segments ended: a grasp's reach stops
 once the touch is ON, and the built-in home backs off the object before its joint move. Plans
-on the real kinematic model, executions on the real PyBullet cell (core.phase2 trials)."""
+on the real kinematic model, executions on the real PyBullet cell (core.phase2.exploration
+trials)."""
 
 import numpy as np
 import pytest
 
-from affordance_ros.core.tactile import TouchState
+from affordance_ros.core.perception.tactile import TouchState
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +18,7 @@ def kinematics():
 
 
 def _primitive(final="on", direction="towards_object", initial="off", v=0.17):
-    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.phase1.discovery import Primitive
 
     return Primitive("grasp_like", "open", initial, final, True, direction, (0, 0), (0, 0),
                      5, 5, "", (v * 0.5, v * 1.5), v)
@@ -87,7 +88,7 @@ def test_home_backs_off_along_the_approach_then_moves_beside_the_table(kinematic
 
 @pytest.fixture(scope="module")
 def grasp():
-    from affordance_ros.core.discovery import Primitive
+    from affordance_ros.core.phase1.discovery import Primitive
 
     # the grasp as Phase I finds it (test_phase1: parent V median ~0.17 m/s)
     return Primitive("open_off_on_reflex_towards_object", "open", "off", "on", True,
@@ -96,14 +97,14 @@ def grasp():
 
 
 def _trial(shape, dims, alpha=0.2):
-    from affordance_ros.core.phase2 import Phase2Trial
+    from affordance_ros.core.phase2.exploration import Phase2Trial
 
     return Phase2Trial(0, shape, dims, (0.0, 0.0, 0.0, 1.0), alpha, 5)
 
 
 def test_grasp_then_carry_lifts_the_phase1_box(grasp):
-    from affordance_ros.core.discovery import Primitive
     from affordance_ros.core.motion import run_primitive_trial
+    from affordance_ros.core.phase1.discovery import Primitive
     from affordance_ros.core.sim import SimCell
 
     carry = Primitive("open_on_on_reflex_towards_self", "open", "on", "on", True,
@@ -118,7 +119,7 @@ def test_grasp_then_carry_lifts_the_phase1_box(grasp):
 
 
 def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
-    from affordance_ros.core.phase2 import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import run_phase2_trial
 
     rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp)
     assert rec["stopped_on_touch"] and rec["reflex_triggered"]
@@ -130,7 +131,7 @@ def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
 
 
 def test_a_carried_taller_box_is_out_of_view_at_home_too(grasp):
-    from affordance_ros.core.phase2 import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import run_phase2_trial
 
     # Carried to the old home (the rest pose, palm over the table's corner) this box hung
     # inside the camera's table region and was still perceived.
@@ -140,7 +141,7 @@ def test_a_carried_taller_box_is_out_of_view_at_home_too(grasp):
 
 
 def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp):
-    from affordance_ros.core.phase2 import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import run_phase2_trial
 
     rec = run_phase2_trial(_trial("box", (0.1, 0.35, 0.2)), grasp)
     assert rec["stopped_on_touch"] and rec["status_after"] == "on_table"

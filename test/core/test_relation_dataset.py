@@ -5,14 +5,14 @@ import json
 import numpy as np
 import pytest
 
-from affordance_ros.core.entity_features import CHANNELS, ENTITY_LENGTH, entity_feature_names
-from affordance_ros.core.relation_dataset import (
+from affordance_ros.core.phase2.dataset import (
     DatasetError,
     RelationRecord,
     RelationWriter,
     read_relations,
 )
-from affordance_ros.core.synthetic_relations import generate_dataset, true_outcomes
+from affordance_ros.core.phase2.features import CHANNELS, ENTITY_LENGTH, entity_feature_names
+from affordance_ros.core.phase2.synthetic import generate_dataset, true_outcomes
 
 
 def test_layout_matches_perception_and_message():

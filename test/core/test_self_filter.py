@@ -15,21 +15,21 @@ import pybullet as p
 import pytest
 import yaml
 
-from affordance_ros.core.hand_model import FIST, JOINT_NAMES, hand_vector
+from affordance_ros.core.cell.config import CameraConfig
+from affordance_ros.core.cell.geometry import frame_from_axes, matrix_to_quaternion
+from affordance_ros.core.cell.hand import FIST, JOINT_NAMES, hand_vector
 from affordance_ros.core.perception import RangeFeatureExtractor, debug_image
 from affordance_ros.core.perception.debug import SELF_MASK_COLOR
+from affordance_ros.core.perception.robot_self_filter import RobotSelfFilter
 from affordance_ros.core.perception.self_filter import (
     SelfFilter,
     SelfFilterConfig,
     URDFGeometryError,
     parse_collision_shapes,
 )
-from affordance_ros.core.robot_self_filter import RobotSelfFilter
+from affordance_ros.core.perception.sync import JointStateHistory
 from affordance_ros.core.sim import SimCell
 from affordance_ros.core.sim.camera import CameraIntrinsics
-from affordance_ros.core.sim.config import CameraConfig
-from affordance_ros.core.sim.geometry import frame_from_axes, matrix_to_quaternion
-from affordance_ros.core.sync import JointStateHistory
 
 ROOT = Path(__file__).resolve().parents[2]
 CELL_URDF = ROOT / "urdf" / "cell.urdf"
@@ -389,8 +389,8 @@ def test_joint_states_are_interpolated_between_close_samples():
 def test_standin_scene_with_the_arm_over_the_box_masks_none_of_it(body):
     """The stand-in camera renders no arm: the hand's silhouette covers part of the box, but
     the measured depth there is the box's, 8+ cm from the hand, so nothing is masked."""
-    from affordance_ros.core.hand_model import ARM_JOINT_NAMES
-    from affordance_ros.core.standin import ObjectTable, SyntheticRangeCamera, camera_pose
+    from affordance_ros.core.cell.hand import ARM_JOINT_NAMES
+    from affordance_ros.core.drivers.standin import ObjectTable, SyntheticRangeCamera, camera_pose
 
     cam = SyntheticRangeCamera()
     box = ObjectTable().place("box", (0.12, 0.1, 0.15), position=SPOT)

@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affordance_ros.core.hand_model import FIST, HAND_JOINT_NAMES, TACTILE_ZONES, hand_vector
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import frame_from_axes, matrix_to_quaternion
+from affordance_ros.core.cell.hand import FIST, HAND_JOINT_NAMES, TACTILE_ZONES, hand_vector
 from affordance_ros.core.sim.cell import SimCell
-from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.sim.geometry import frame_from_axes, matrix_to_quaternion
 
 pytestmark = pytest.mark.sim
 ROOT = Path(__file__).resolve().parents[2]

@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-from affordance_ros.core.hand_model import ARM_JOINT_NAMES, HAND_JOINT_NAMES, JOINT_NAMES
-from affordance_ros.core.perception import RangeFeatureExtractor
-from affordance_ros.core.standin import (
+from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, HAND_JOINT_NAMES, JOINT_NAMES
+from affordance_ros.core.drivers.standin import (
     KinematicRobot,
     ObjectTable,
     StandinConfig,
@@ -25,6 +24,7 @@ from affordance_ros.core.standin import (
     quaternion_to_matrix,
     zone_names,
 )
+from affordance_ros.core.perception import RangeFeatureExtractor
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -91,7 +91,7 @@ def test_quaternion_round_trip():
 
 
 def test_core_does_not_load_pybullet():
-    code = ("import sys, affordance_ros.core.standin, affordance_ros.core.perception; "
+    code = ("import sys, affordance_ros.core.drivers.standin, affordance_ros.core.perception; "
             "print('pybullet' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affordance_ros.core.hand_model import FIST, HAND_JOINT_NAMES, hand_vector
+from affordance_ros.core.cell.hand import FIST, HAND_JOINT_NAMES, hand_vector
 from affordance_ros.core.motion import (
     Direction,
     GraspReflex,
@@ -21,8 +21,8 @@ from affordance_ros.core.motion import (
     plan_swing_hand,
 )
 from affordance_ros.core.motion.execution import run_swing_hand_trial
+from affordance_ros.core.perception.tactile import TouchPerception, TouchSample, TouchState
 from affordance_ros.core.sim.cell import SimCell
-from affordance_ros.core.tactile import TouchPerception, TouchSample, TouchState
 
 ROOT = Path(__file__).resolve().parents[2]
 SEEDS = (0, 1, 2)

@@ -1,6 +1,6 @@
 import pytest
 
-from affordance_ros.core.sync import StampSynchronizer
+from affordance_ros.core.perception.sync import StampSynchronizer
 
 
 def test_complete_sets_are_returned_in_any_arrival_order():

@@ -6,9 +6,9 @@ import re
 import numpy as np
 import pytest
 
-from affordance_ros.core import tactile_scenarios as sc
-from affordance_ros.core.hand_model import TACTILE_ZONES
-from affordance_ros.core.tactile import (
+from affordance_ros.core.cell.hand import TACTILE_ZONES
+from affordance_ros.core.perception import tactile_scenarios as sc
+from affordance_ros.core.perception.tactile import (
     TactileConfig,
     TactileInputError,
     TouchPerception,

@@ -8,20 +8,20 @@ import pybullet as p
 import pytest
 import yourdfpy
 
-from affordance_ros.core.hand_model import (
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import (
+    frame_from_axes,
+    matrix_to_quaternion,
+    quaternion_to_matrix,
+)
+from affordance_ros.core.cell.hand import (
     ARM_JOINT_NAMES,
     HAND_JOINT_NAMES,
     PALM_FRAME,
     TACTILE_ZONES,
 )
+from affordance_ros.core.cell.urdf import cell_urdf, table_urdf
 from affordance_ros.core.sim.cell import SimCell
-from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.sim.geometry import (
-    frame_from_axes,
-    matrix_to_quaternion,
-    quaternion_to_matrix,
-)
-from affordance_ros.core.sim.urdf_gen import cell_urdf, table_urdf
 
 pytestmark = pytest.mark.sim
 ROOT = Path(__file__).resolve().parents[2]

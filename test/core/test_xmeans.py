@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from affordance_ros.core.xmeans import XMeans, bic_score
+from affordance_ros.core.phase2.xmeans import XMeans, bic_score
 
 
 def blobs(k, dim, n_per=150, sep=10.0, seed=0):

@@ -13,8 +13,8 @@ LEARNING = {"learning.n_opt": 2, "learning.n_train": 400, "learning.n_test": 120
 
 @pytest.fixture
 def dataset(tmp_path):
-    from affordance_ros.core.relation_dataset import RelationWriter
-    from affordance_ros.core.synthetic_relations import generate_dataset
+    from affordance_ros.core.phase2.dataset import RelationWriter
+    from affordance_ros.core.phase2.synthetic import generate_dataset
 
     ds = generate_dataset(700, seed=21)
     path = tmp_path / "relations.jsonl"
@@ -42,8 +42,8 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
         TouchSignal,
     )
     from affordance_interfaces.srv import PredictEffect
-    from affordance_ros.core.effect_model import EffectModel
-    from affordance_ros.core.relation_dataset import read_relations
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.model import EffectModel
     from affordance_ros.nodes.common import latched_qos, stream_qos
 
     ds, path = dataset
@@ -142,7 +142,7 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
 
 def test_loads_model_file_and_survives_a_corrupt_one(launch, probe, dataset, tmp_path):
     from affordance_interfaces.srv import PredictEffect
-    from affordance_ros.core.affordance_learning import LearningConfig, learn_affordances
+    from affordance_ros.core.phase2.learning import LearningConfig, learn_affordances
 
     ds, _ = dataset
     result = learn_affordances(ds, LearningConfig(n_opt=2, n_train=400, n_test=120,

@@ -20,9 +20,9 @@ def test_hardware_swap_standin_driver_operator_mode(smoke_pipeline, launch, prob
     from std_srvs.srv import Trigger
 
     from affordance_interfaces.srv import CategorizeEffect, PredictEffect, SpawnObject
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.effect_model import EffectModel
-    from affordance_ros.core.phase2 import select_primitive
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.exploration import select_primitive
+    from affordance_ros.core.phase2.model import EffectModel
     from affordance_ros.tools.phase2_batch import SIGNATURE
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]

@@ -1,6 +1,7 @@
-"""Learning offline from a recording (tools.learn_from_bag, core.offline) against the live graph:
-the smoke pipeline's session recording gives its live Phase I primitives and executions again,
-and recorded /relation_instances give the relation dataset back exactly and a learned model."""
+"""Learning offline from a recording (tools.learn_from_bag, core.offline.sessions) against the
+live graph: the smoke pipeline's session recording gives its live Phase I primitives and
+executions again, and recorded /relation_instances give the relation dataset back exactly and a
+learned model."""
 
 from __future__ import annotations
 
@@ -38,8 +39,8 @@ def test_offline_phase1_from_a_recording_gives_the_live_primitives(smoke_pipelin
                                                                    tmp_path, capsys):
     """The smoke pipeline's session recording (Phase I and Phase II through the graph, every
     stream but the images) against what its live primitive_discovery stored and published."""
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.phase1 import load_phase1_dataset
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase1.exploration import load_phase1_dataset
     from affordance_ros.tools.pipeline import PRESETS
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
@@ -93,9 +94,9 @@ def test_offline_phase1_from_a_recording_gives_the_live_primitives(smoke_pipelin
 
 def test_offline_phase2_from_recorded_relation_instances(launch, probe, tmp_path, capsys):
     from affordance_interfaces.msg import RelationInstance
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.synthetic import generate_dataset
     from affordance_ros.core.recording import open_bag
-    from affordance_ros.core.relation_dataset import read_relations
-    from affordance_ros.core.synthetic_relations import generate_dataset
     from affordance_ros.nodes.common import stream_qos
 
     n = 300

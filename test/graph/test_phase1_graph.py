@@ -24,8 +24,12 @@ def test_phase1_graph_matches_batch(smoke_pipeline, tmp_path):
     can flip. So grasp (7 in the batch), carry (6) and hit (5) all clear the noise filter
     (min_group_count 3) with a margin of 2 or more executions in either mode
     (scripts/measure_grasp_threshold.py measures the race)."""
-    from affordance_ros.core.discovery import discover_primitives, load_primitives
-    from affordance_ros.core.phase1 import Phase1Config, load_phase1_dataset, run_phase1_batch
+    from affordance_ros.core.phase1.discovery import discover_primitives, load_primitives
+    from affordance_ros.core.phase1.exploration import (
+        Phase1Config,
+        load_phase1_dataset,
+        run_phase1_batch,
+    )
     from affordance_ros.tools.pipeline import PRESETS
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
@@ -95,7 +99,7 @@ def test_discovered_grasp_and_carry_primitives_execute(smoke_pipeline, launch, p
 
     from affordance_interfaces.action import ExecuteBehavior
     from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
-    from affordance_ros.core.discovery import load_primitives
+    from affordance_ros.core.phase1.discovery import load_primitives
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
     primitives_file = smoke_pipeline.out / "phase1" / "primitives.json"

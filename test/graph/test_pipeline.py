@@ -15,9 +15,9 @@ pytestmark = [pytest.mark.graph, pytest.mark.sim]
 def test_smoke_pipeline_end_to_end(smoke_pipeline):
     from rosbags.highlevel import AnyReader
 
-    from affordance_ros.core.discovery import load_primitives
-    from affordance_ros.core.effect_model import EffectModel
-    from affordance_ros.core.relation_dataset import read_relations
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.model import EffectModel
     from affordance_ros.tools.pipeline import PRESETS
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]

@@ -245,8 +245,8 @@ def test_size_split_gives_consecutive_files_and_loses_nothing(launch, probe, tmp
 def test_playback_into_range_features_reproduces_the_objects(launch, probe, share_dir,
                                                              tmp_path):
     from affordance_interfaces.msg import ObjectArray
+    from affordance_ros.nodes.bag_io import deserialized
     from affordance_ros.nodes.common import stream_qos
-    from affordance_ros.tools.bag import deserialized
 
     config = share_dir / "config"
     bridge = launch("sim_bridge", params_files=[config / "sim_bridge.yaml"], parameters=BRIDGE)

@@ -136,8 +136,8 @@ def test_standin_arm_over_the_table_is_filtered_and_keeps_the_box(launch, probe,
 
     from affordance_interfaces.msg import ObjectArray
     from affordance_interfaces.srv import SpawnObject
-    from affordance_ros.core.hand_model import ARM_JOINT_NAMES
-    from affordance_ros.core.motion.kinematics import ArmKinematics
+    from affordance_ros.core.cell.hand import ARM_JOINT_NAMES
+    from affordance_ros.core.cell.kinematics import ArmKinematics
     from affordance_ros.nodes.common import latched_qos, stream_qos
 
     config = share_dir / "config"
@@ -195,7 +195,7 @@ def test_bad_joint_states_and_descriptions_get_specific_errors(launch, probe):
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import CameraInfo, Image, JointState
 
-    from affordance_ros.core.hand_model import JOINT_NAMES
+    from affordance_ros.core.cell.hand import JOINT_NAMES
     from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stream_qos
     from affordance_ros.nodes.conversions import array_to_image
 

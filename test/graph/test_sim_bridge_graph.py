@@ -20,7 +20,7 @@ def test_streams_clock_and_camera(launch, probe, share_dir):
     from sensor_msgs.msg import CameraInfo, Image, JointState
 
     from affordance_interfaces.msg import TactileContacts
-    from affordance_ros.core.hand_model import JOINT_NAMES, TACTILE_ZONES
+    from affordance_ros.core.cell.hand import JOINT_NAMES, TACTILE_ZONES
     from affordance_ros.nodes.common import latched_qos, stream_qos
 
     launch("sim_bridge", params_files=[share_dir / "config" / "sim_bridge.yaml"],
@@ -82,8 +82,8 @@ def test_commands_services_and_bad_input(launch, probe):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
-    from affordance_ros.core.hand_model import ARM_JOINT_NAMES, HAND_JOINT_NAMES
-    from affordance_ros.core.sim.config import SimCellConfig
+    from affordance_ros.core.cell.config import SimCellConfig
+    from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, HAND_JOINT_NAMES
     from affordance_ros.nodes.common import stream_qos
 
     bridge = launch("sim_bridge", parameters=BRIDGE_PARAMS)

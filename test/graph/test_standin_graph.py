@@ -77,7 +77,7 @@ def test_joint_trajectory_reaches_its_goal(launch, probe, share_dir):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from affordance_interfaces.msg import TactileContacts
-    from affordance_ros.core.hand_model import ARM_JOINT_NAMES, JOINT_NAMES, TACTILE_ZONES
+    from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, JOINT_NAMES, TACTILE_ZONES
     from affordance_ros.nodes.common import stream_qos
 
     driver = launch("standin_driver", params_files=[share_dir / "config/standin_driver.yaml"])

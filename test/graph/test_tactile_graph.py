@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from affordance_ros.core import tactile_scenarios as sc
-from affordance_ros.core.tactile import TactileConfig, process_series
+from affordance_ros.core.perception import tactile_scenarios as sc
+from affordance_ros.core.perception.tactile import TactileConfig, process_series
 
 pytestmark = pytest.mark.graph
 
@@ -44,7 +44,7 @@ def test_touch_state_sequences_over_dds(launch, probe, share_dir):
 
 def test_bad_contact_messages_are_rejected_and_node_keeps_running(launch, probe):
     from affordance_interfaces.msg import TactileContacts, TouchSignal
-    from affordance_ros.core.hand_model import TACTILE_ZONES
+    from affordance_ros.core.cell.hand import TACTILE_ZONES
     from affordance_ros.nodes.common import sec_to_stamp, stream_qos
 
     node = launch("tactile_preprocessor")

@@ -6,6 +6,7 @@ The motion_controller node is a thin adapter around these objects: `plan_swing_h
 per /tactile/signal sample -> /hand_controller/commands, `plan.phase_at(t)` for feedback.
 """
 
+from affordance_ros.core.cell.kinematics import ArmKinematics, IKResult
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.execution import (
     DEFAULT_TRIAL_OBJECT,
@@ -17,7 +18,6 @@ from affordance_ros.core.motion.execution import (
     run_swing_hand_trial,
 )
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, ReflexStatus, hand_closure
-from affordance_ros.core.motion.kinematics import ArmKinematics, IKResult
 from affordance_ros.core.motion.minimum_jerk import (
     PEAK_TO_MEAN_SPEED,
     MinimumJerkSegment,

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from affordance_ros.core.hand_model import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
+from affordance_ros.core.cell.hand import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, hand_closure
 from affordance_ros.core.motion.swing_hand import Direction, SwingHandPlan, plan_swing_hand
-from affordance_ros.core.tactile import (
+from affordance_ros.core.perception.tactile import (
     TouchPerception,
     TouchSegment,
     TouchState,

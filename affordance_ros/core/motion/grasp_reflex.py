@@ -6,7 +6,7 @@ filtered touch signal is on: a one-sample glitch on the palm does not fire it, a
 fires it after ~3 samples = 12 ms at 240 Hz); with `trigger_requires_binary = False`,
 `palm_contact` alone fires it. Finger contacts alone never fire it.
 
-Latching. Once fired, the fingers close towards the fist (hand_model.FIST) at the closing
+Latching. Once fired, the fingers close towards the fist (cell.hand.FIST) at the closing
 speed omega [rad/s] per joint and keep closing after the palm loses contact (the design's
 latching reflex: the grasp/hit threshold is the race between omega and how long the object
 stays in reach). Disabling the reflex (at `disable_time`, or `disable()`) opens the hand at
@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affordance_ros.core.hand_model import FIST, OPEN_HAND, hand_vector
+from affordance_ros.core.cell.hand import FIST, OPEN_HAND, hand_vector
 from affordance_ros.core.motion.config import MotionConfig
-from affordance_ros.core.tactile import TouchSample
+from affordance_ros.core.perception.tactile import TouchSample
 
 FIST_POSITIONS = np.asarray(hand_vector(FIST))
 OPEN_POSITIONS = np.asarray(hand_vector(OPEN_HAND))

@@ -1,6 +1,6 @@
 """Executing a discovered behaviour primitive b_i(alpha).
 
-A primitive is a segment type of swing-hand (core.discovery): a movement direction, a reflex
+A primitive is a segment type of swing-hand (core.phase1.discovery): a movement direction, a reflex
 status, a hand state and the touch transition it produces. It is executed as that part of
 the parent behaviour, with the parent's speed V at the median of the executions it was found
 in (or a V the caller gives):
@@ -25,8 +25,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from affordance_ros.core.cell.geometry import quaternion_to_matrix
+from affordance_ros.core.cell.kinematics import ArmKinematics
 from affordance_ros.core.motion.config import MotionConfig
-from affordance_ros.core.motion.kinematics import ArmKinematics
 from affordance_ros.core.motion.minimum_jerk import (
     PEAK_TO_MEAN_SPEED,
     MinimumJerkSegment,
@@ -41,8 +42,7 @@ from affordance_ros.core.motion.swing_hand import (
     approach_frame,
     plan_swing_hand,
 )
-from affordance_ros.core.sim.geometry import quaternion_to_matrix
-from affordance_ros.core.tactile import TouchState
+from affordance_ros.core.perception.tactile import TouchState
 
 
 def primitive_speed(primitive, speed: float | None, config: MotionConfig) -> float:
@@ -57,7 +57,7 @@ def plan_primitive(kinematics: ArmKinematics, primitive, alpha: float = 0.0,
                    start_configuration: Sequence[float] | None = None,
                    object_position: Sequence[float] | None = None,
                    object_half_extent: float | None = None) -> SwingHandPlan:
-    """Plan primitive `primitive` (a core.discovery.Primitive) with approach azimuth alpha,
+    """Plan primitive `primitive` (a core.phase1.discovery.Primitive) with approach azimuth alpha,
     towards `object_position` / `object_half_extent` (defaults: the Phase I object)."""
     cfg = config or MotionConfig()
     if not math.isfinite(float(alpha)):

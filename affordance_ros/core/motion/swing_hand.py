@@ -44,9 +44,10 @@ from enum import IntEnum
 
 import numpy as np
 
-from affordance_ros.core.hand_model import ARM_JOINT_NAMES, FIST, OPEN_HAND, hand_vector
+from affordance_ros.core.cell.geometry import frame_from_axes, matrix_to_quaternion
+from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, FIST, OPEN_HAND, hand_vector
+from affordance_ros.core.cell.kinematics import ArmKinematics
 from affordance_ros.core.motion.config import MotionConfig
-from affordance_ros.core.motion.kinematics import ArmKinematics
 from affordance_ros.core.motion.minimum_jerk import (
     PEAK_TO_MEAN_SPEED,
     MinimumJerkSegment,
@@ -54,7 +55,6 @@ from affordance_ros.core.motion.minimum_jerk import (
     profile,
     sample_times,
 )
-from affordance_ros.core.sim.geometry import frame_from_axes, matrix_to_quaternion
 
 BEHAVIOR_NAME = "swing_hand"
 
@@ -119,7 +119,7 @@ class SwingHandPlan:
     joint_names: tuple[str, ...] = ARM_JOINT_NAMES
     behavior: str = BEHAVIOR_NAME
     # A primitive's movement towards the object ends where its segment ended in Phase I:
-    # when the touch state becomes this core.tactile.TouchState value (-1: run the plan out).
+    # when the touch state becomes this perception.tactile.TouchState value (-1: run it out).
     stop_touch_state: int = -1
 
     # ---------------------------------------------------------------- time queries

@@ -8,7 +8,7 @@
     debug_image(result)             # uint8 BGR (H, W, 3)
 
 The robot self-filter (`self_filter.py`: URDF collision shapes -> mask of the pixels that see
-the robot) gives `process(..., self_mask=...)`; core.robot_self_filter poses it from joint
+the robot) gives `process(..., self_mask=...)`; `robot_self_filter` poses it from joint
 positions.
 
 Stages (pure functions on arrays) live in `affordance_ros.core.perception.stages`.

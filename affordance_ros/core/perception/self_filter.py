@@ -3,7 +3,7 @@
 The practice of ROS cells' robot_self_filter / robot_body_filter, for a depth image: every
 link's collision geometry from the URDF (boxes, cylinders, spheres; a mesh as the box around
 its vertices), posed by the link frames (forward kinematics of `/joint_states`, done by the
-caller: core.robot_self_filter) and inflated by `padding`, is projected into the camera
+caller: core.perception.robot_self_filter) and inflated by `padding`, is projected into the camera
 (pinhole intrinsics, optical frame pose in the URDF root's frame). A pixel is masked only where
 the **measured depth is consistent with a link**: its measured point (or that point moved
 `depth_margin` further along the ray, for sensor noise) lies inside an inflated link, i.e. the

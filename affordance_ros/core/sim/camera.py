@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affordance_ros.core.sim.config import CameraConfig
-from affordance_ros.core.sim.geometry import (
+from affordance_ros.core.cell.config import CameraConfig
+from affordance_ros.core.cell.geometry import (
     look_at_optical,
     matrix_to_quaternion,
     quaternion_to_matrix,

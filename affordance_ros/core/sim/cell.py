@@ -2,7 +2,7 @@
 
 Stands in for the hardware behind the `sim_bridge` node and runs in-process for batch
 experiments. Each SimCell owns two PyBullet DIRECT clients (the world, and the robot-only
-kinematic model `motion.kinematics.ArmKinematics` that FK/IK run on, the same class a hardware
+kinematic model `cell.kinematics.ArmKinematics` that FK/IK run on, the same class a hardware
 motion controller uses) and passes physicsClientId on every call, so several cells can live in
 one process. Everything random draws from generators seeded by `seed`: objects from one
 stream, camera noise and IK restarts from their own streams, so rendering or IK calls never
@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from affordance_ros.core.hand_model import (
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.hand import (
     ARM_JOINT_NAMES,
     HAND_JOINT_NAMES,
     OPEN_HAND,
@@ -32,11 +33,11 @@ from affordance_ros.core.hand_model import (
     TACTILE_ZONES,
     hand_vector,
 )
+from affordance_ros.core.cell.kinematics import ArmKinematics
+from affordance_ros.core.cell.urdf import cell_urdf, table_urdf
 from affordance_ros.core.sim import objects as obj
 from affordance_ros.core.sim.camera import RangeCamera, RangeImage
-from affordance_ros.core.sim.config import SimCellConfig
 from affordance_ros.core.sim.trajectory_follower import TrajectoryFollower
-from affordance_ros.core.sim.urdf_gen import cell_urdf, table_urdf
 
 __all__ = ["JointLimit", "JointState", "SimCell", "TactileReading", "TACTILE_ZONES"]
 
@@ -98,8 +99,6 @@ class SimCell:
 
         self.client = p.connect(p.DIRECT)
         self._closed = False
-        # Imported here: motion.kinematics imports sim.geometry, whose package imports us.
-        from affordance_ros.core.motion.kinematics import ArmKinematics
 
         self.kinematics = ArmKinematics(cell_path, ARM_JOINT_NAMES, PALM_FRAME,
                                         rest_pose=cfg.arm.rest_pose,

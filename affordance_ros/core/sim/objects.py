@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from affordance_ros.core.sim.config import ObjectConfig
-from affordance_ros.core.sim.geometry import (
+from affordance_ros.core.cell.config import ObjectConfig
+from affordance_ros.core.cell.geometry import (
     matrix_to_quaternion,
     quaternion_to_matrix,
     rot_x,

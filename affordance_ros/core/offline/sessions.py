@@ -2,8 +2,8 @@
 recorded topics, then discovery and learning, with the same core calls as the live nodes.
 
 Phase I: /tactile/signal, /hand/state and /behaviors/events go, in log-time order, through
-core.execution_feed into an ExecutionAssembler configured like primitive_discovery (its YAML),
-which is polled every `poll_period` of recording time as the node's timer polls it; every
+core.phase1.execution_feed into an ExecutionAssembler configured like primitive_discovery (its
+YAML), which is polled every `poll_period` of recording time as the node's timer polls it; every
 assembled execution is appended to executions.jsonl as the node appends it, and discovery plus
 the Table I / Figure 5 report run on all of them, as the node's ~/run_discovery does.
 
@@ -27,22 +27,22 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from affordance_ros.core.discovery import (
+from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     ExecutionSeries,
     Primitive,
     discover_primitives,
 )
-from affordance_ros.core.execution_feed import (
+from affordance_ros.core.phase1.execution_feed import (
     execution_record,
     feed_event,
     feed_hand_state,
     feed_touch,
     write_discovery_outputs,
 )
-from affordance_ros.core.execution_stream import ExecutionAssembler
-from affordance_ros.core.jsonl_store import JsonlWriter
-from affordance_ros.core.phase1 import Phase1Config, dataset_header
+from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
+from affordance_ros.core.phase1.exploration import Phase1Config, dataset_header
+from affordance_ros.core.recording.jsonl import JsonlWriter
 
 PHASE1_TOPICS = ("/tactile/signal", "/hand/state", "/behaviors/events")
 PHASE2_TOPICS = ("/relation_instances",)
@@ -234,7 +234,7 @@ def compare_primitives(a: list[Primitive], b: list[Primitive]) -> dict:
 # -- Phase II ----------------------------------------------------------------------------------
 def relation_record(msg):
     """A RelationInstance message -> RelationRecord, as affordance_learner.on_relation does."""
-    from affordance_ros.core.relation_dataset import RelationRecord
+    from affordance_ros.core.phase2.dataset import RelationRecord
 
     return RelationRecord(trial=int(msg.trial_id), behavior=msg.behavior,
                           alpha=list(msg.parameters), features_before=list(msg.features_before),
@@ -257,7 +257,7 @@ class Phase2Result:
 def rebuild_relations(messages: Iterable[tuple[str, int, object]], output_dir: str | Path,
                       source: str = "recording", log: Log = print) -> Phase2Result:
     """relations.jsonl in `output_dir` from the /relation_instances messages."""
-    from affordance_ros.core.relation_dataset import DatasetError, RelationWriter
+    from affordance_ros.core.phase2.dataset import DatasetError, RelationWriter
 
     out = Path(output_dir)
     dataset = out / "relations.jsonl"
@@ -290,12 +290,12 @@ def rebuild_relations(messages: Iterable[tuple[str, int, object]], output_dir: s
 def learn_relations(result: Phase2Result, output_dir: str | Path, config=None,
                     behavior: str | None = None, log: Log = print) -> Phase2Result:
     """learn_affordances on the rebuilt dataset: model.npz and reports/ in `output_dir`."""
-    from affordance_ros.core.affordance_learning import (
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.learning import (
         LearningConfig,
         learn_affordances,
         write_reports,
     )
-    from affordance_ros.core.relation_dataset import read_relations
 
     out = Path(output_dir)
     data = read_relations(result.dataset)

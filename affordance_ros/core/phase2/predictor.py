@@ -45,7 +45,7 @@ from sklearn.svm import SVC
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
-from affordance_ros.core.relation_dataset import SHAPES
+from affordance_ros.core.phase2.dataset import SHAPES
 
 SEARCH_METHODS = ("coarse_to_fine", "grid", "halving")
 

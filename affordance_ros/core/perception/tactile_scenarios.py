@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affordance_ros.core.hand_model import TACTILE_ZONES
+from affordance_ros.core.cell.hand import TACTILE_ZONES
 
 PALM = TACTILE_ZONES.index("palm")
 

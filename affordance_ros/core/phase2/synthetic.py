@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affordance_ros.core.entity_features import ENTITY_LENGTH
-from affordance_ros.core.relation_dataset import RelationDataset, RelationRecord
+from affordance_ros.core.phase2.dataset import RelationDataset, RelationRecord
+from affordance_ros.core.phase2.features import ENTITY_LENGTH
 
 OUTCOMES = ("grasped", "grasped_disappeared", "pushed", "disappeared")
 PIXELS_PER_M2 = 60000.0  # SR-4000-like: ~4 mm pixels at ~1 m

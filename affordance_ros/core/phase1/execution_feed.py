@@ -1,7 +1,7 @@
 """Phase I stream messages -> ExecutionAssembler -> executions dataset; discovery outputs.
 
-The translation primitive_discovery does live and core.offline does from a recording, kept in
-one place so both hand the assembler and discovery the same values. Messages are duck-typed
+The translation primitive_discovery does live and core.offline.sessions does from a recording,
+kept in one place so both hand the assembler and discovery the same values. Messages are duck-typed
 (the fields of affordance_interfaces TouchSignal / HandState / BehaviorEvent), so this module
 needs no rclpy.
 """
@@ -11,15 +11,15 @@ from __future__ import annotations
 from dataclasses import asdict
 from pathlib import Path
 
-from affordance_ros.core.discovery import (
+from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     ExecutionSeries,
     Primitive,
     save_primitives,
 )
-from affordance_ros.core.execution_stream import AssembledExecution, ExecutionAssembler
-from affordance_ros.core.phase1 import TrialSpec, execution_record_dict
-from affordance_ros.core.phase1_report import write_phase1_report
+from affordance_ros.core.phase1.execution_stream import AssembledExecution, ExecutionAssembler
+from affordance_ros.core.phase1.exploration import TrialSpec, execution_record_dict
+from affordance_ros.core.phase1.report import write_phase1_report
 
 # affordance_interfaces/msg/BehaviorEvent constants
 EVENT_STARTED = 0

@@ -3,7 +3,7 @@ not the simulator (numpy only, no PyBullet), for showing that the graph runs wit
 swapped out.
 
 * `KinematicRobot`: the 7 arm + 16 hand joints in the `/joint_states` order of
-  `core.hand_model`. The arm follows a JointTrajectory by interpolation (linear on positions,
+  `core.cell.hand`. The arm follows a JointTrajectory by interpolation (linear on positions,
   cubic Hermite when every point has velocities, as a joint_trajectory_controller does); the
   hand moves towards the `/hand_controller/commands` targets at a capped speed. No dynamics,
   no contacts: the tactile zones never fire.
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from affordance_ros.core.hand_model import (
+from affordance_ros.core.cell.hand import (
     ARM_JOINT_NAMES,
     HAND_JOINT_NAMES,
     JOINT_NAMES,

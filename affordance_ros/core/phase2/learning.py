@@ -27,16 +27,16 @@ import numpy as np
 import sklearn
 from sklearn.metrics import accuracy_score, balanced_accuracy_score, confusion_matrix
 
-from affordance_ros.core.effect_model import EffectModel
-from affordance_ros.core.effect_predictor import EffectPredictor, perfect_features
-from affordance_ros.core.effects import (
+from affordance_ros.core.phase2.dataset import SHAPES, RelationDataset
+from affordance_ros.core.phase2.effects import (
     ChannelEffectClustering,
     LabelRules,
     channel_table_rows,
     combination_names,
 )
-from affordance_ros.core.entity_features import CHANNEL_ORDER, CHANNELS
-from affordance_ros.core.relation_dataset import SHAPES, RelationDataset
+from affordance_ros.core.phase2.features import CHANNEL_ORDER, CHANNELS
+from affordance_ros.core.phase2.model import EffectModel
+from affordance_ros.core.phase2.predictor import EffectPredictor, perfect_features
 
 
 @dataclass(frozen=True)

@@ -29,14 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.effect_predictor import RBFDecision, softmax
-from affordance_ros.core.effects import EffectCategory
-from affordance_ros.core.entity_features import (
+from affordance_ros.core.phase2.effects import EffectCategory
+from affordance_ros.core.phase2.features import (
     CHANNELS,
     ENTITY_LENGTH,
     VISIBILITY_INDEX,
     entity_feature_names,
 )
+from affordance_ros.core.phase2.predictor import RBFDecision, softmax
 
 MODEL_FORMAT = "affordance_ros/effect_model"
 MODEL_VERSION = 1
@@ -207,7 +207,7 @@ class EffectModel:
                                    f", this code reads version {MODEL_VERSION}")
         if meta.get("feature_names") != entity_feature_names():
             raise ModelFormatError(f"{path}: the model's feature layout differs from "
-                                   f"core.entity_features ({len(meta.get('feature_names', []))} "
+                                   f"core.phase2.features ({len(meta.get('feature_names', []))} "
                                    f"features, expected {ENTITY_LENGTH})")
         for k in _ARRAYS:
             if meta.get("sha256", {}).get(k) != _digest(data[k]):

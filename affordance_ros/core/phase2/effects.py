@@ -1,7 +1,7 @@
 """Effect categories by 2-level channel-based clustering (paper Algorithm 2).
 
 Lower level, per channel c of the effect vector (visibility, tactile, position, shape; slices
-in core.entity_features.CHANNELS):
+in core.phase2.features.CHANNELS):
 
     k_max <- K_MAX
     loop:
@@ -48,14 +48,14 @@ from sklearn.svm import SVC
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
-from affordance_ros.core.entity_features import (
+from affordance_ros.core.phase2.features import (
     CHANNEL_ORDER,
     CHANNELS,
     ENTITY_LENGTH,
     TACTILE_INDEX,
     VISIBILITY_INDEX,
 )
-from affordance_ros.core.xmeans import XMeans
+from affordance_ros.core.phase2.xmeans import XMeans
 
 # Channels that describe the object itself: undefined once it is out of sight.
 MEASURED_ON_OBJECT = ("position", "shape")

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.tactile import TouchState, touch_segments
+from affordance_ros.core.perception.tactile import TouchState, touch_segments
 
 TOWARDS_OBJECT = 1  # HandState / BehaviorPrimitive DIRECTION_* values
 TOWARDS_SELF = 2

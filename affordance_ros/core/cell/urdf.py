@@ -24,15 +24,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from affordance_ros.core.hand_model import FINGERS, PALM_FRAME
-from affordance_ros.core.sim.config import SimCellConfig
-from affordance_ros.core.sim.geometry import (
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import (
     OPTICAL_RPY_IN_BODY,
     box_inertia,
     cylinder_inertia,
     look_at_optical,
     matrix_to_rpy,
 )
+from affordance_ros.core.cell.hand import FINGERS, PALM_FRAME
 
 DEG = math.pi / 180.0
 

@@ -1,6 +1,6 @@
 """Arm kinematics of the cell without the simulator: forward and inverse kinematics of the palm.
 
-`ArmKinematics` loads the arm URDF (the generated text of `urdf_gen.cell_urdf`, or a file such
+`ArmKinematics` loads the arm URDF (the generated text of `cell.urdf.cell_urdf`, or a file such
 as urdf/cell.urdf) into its own PyBullet DIRECT client that never steps physics, and uses
 PyBullet only as a kinematics library (link frames, Jacobians). A hardware motion controller
 uses it exactly like the simulator does; `SimCell.inverse_kinematics` delegates to it, so
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from affordance_ros.core.hand_model import ARM_JOINT_NAMES, PALM_FRAME
-from affordance_ros.core.sim.geometry import quaternion_angle, rotation_error
+from affordance_ros.core.cell.geometry import quaternion_angle, rotation_error
+from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, PALM_FRAME
 
 __all__ = ["ArmKinematics", "IKResult"]
 
@@ -143,8 +143,8 @@ class ArmKinematics:
     def from_sim_config(cls, config=None, **kwargs) -> ArmKinematics:
         """Kinematics of the generated cell URDF for a SimCellConfig (default: defaults);
         rest_pose defaults to the config's arm rest pose."""
-        from affordance_ros.core.sim.config import SimCellConfig
-        from affordance_ros.core.sim.urdf_gen import cell_urdf
+        from affordance_ros.core.cell.config import SimCellConfig
+        from affordance_ros.core.cell.urdf import cell_urdf
 
         config = config or SimCellConfig()
         kwargs.setdefault("rest_pose", config.arm.rest_pose)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from affordance_ros.core.discovery import ExecutionSeries
+from affordance_ros.core.phase1.discovery import ExecutionSeries
 
 
 @dataclass

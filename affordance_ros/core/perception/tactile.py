@@ -23,7 +23,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from affordance_ros.core.hand_model import NUM_TACTILE_ZONES, PALM_ZONE
+from affordance_ros.core.cell.hand import NUM_TACTILE_ZONES, PALM_ZONE
 
 
 class TouchState(IntEnum):

@@ -87,8 +87,8 @@ def demo_scene_figure(path: str | Path, *, seed: int = 0, objects=DEMO_OBJECTS,
                       sim_config=None) -> PerceptionResult:
     """A fresh SimCell with `objects` (shape, dims, (x, y), yaw) settled on the table, then
     render_scene_figure. About 1 s."""
+    from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_z
     from affordance_ros.core.sim import SimCell
-    from affordance_ros.core.sim.geometry import matrix_to_quaternion, rot_z
 
     with SimCell(sim_config, seed=seed) as cell:
         for shape, dims, xy, yaw in objects:

@@ -4,7 +4,7 @@ File format (append-only JSON Lines, UTF-8; the same convention as the Phase I d
 header line pins what the records mean): a header line
 
     {"format": "affordance_ros/relation_instances", "version": 1, "entity_length": 32,
-     "feature_names": [...32 names, see core.entity_features...], "source": "...", "config": {...}}
+     "feature_names": [...32 names, see core.phase2.features...], "source": "...", "config": {...}}
 
 then one relation instance <effect, entity, behaviour> per line:
 
@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.entity_features import ENTITY_LENGTH, entity_feature_names
+from affordance_ros.core.phase2.features import ENTITY_LENGTH, entity_feature_names
 
 DATASET_FORMAT = "affordance_ros/relation_instances"
 DATASET_VERSION = 1
@@ -268,7 +268,7 @@ def read_relations(path: str | Path) -> RelationDataset:
                            f"understands {DATASET_VERSION}")
     if h.get("entity_length") != ENTITY_LENGTH or h.get("feature_names") != \
             entity_feature_names():
-        raise DatasetError(f"{path}: feature layout differs from core.entity_features "
+        raise DatasetError(f"{path}: feature layout differs from core.phase2.features "
                            f"(entity_length {h.get('entity_length')!r}, expected {ENTITY_LENGTH})")
     for k, rec in enumerate(contents.records):
         try:

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.discovery import (
+from affordance_ros.core.perception.tactile import TouchState
+from affordance_ros.core.phase1.discovery import (
     DIRECTION_NAMES,
     TOUCH_NAMES,
     DiscoveryConfig,
@@ -18,7 +19,6 @@ from affordance_ros.core.discovery import (
     segment_execution,
     table_report,
 )
-from affordance_ros.core.tactile import TouchState
 
 
 def primitive_segments(executions: list[ExecutionSeries], primitives: list[Primitive],

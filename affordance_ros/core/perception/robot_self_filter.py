@@ -1,7 +1,7 @@
 """RobotSelfFilter: joint positions -> the camera pixels that see the robot's own links.
 
 Joins the URDF's collision shapes and the camera projection (`core.perception.self_filter`)
-with the forward kinematics the motion controller uses (`core.motion.kinematics.ArmKinematics`,
+with the forward kinematics the motion controller uses (`core.cell.kinematics.ArmKinematics`,
 loaded from the same URDF), so the range_features node, the benchmarks and the tests pose the
 links one way. It sits above perception and motion, which stay independent of each other.
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.motion.kinematics import ArmKinematics
+from affordance_ros.core.cell.kinematics import ArmKinematics
 from affordance_ros.core.perception.self_filter import (
     SelfFilter,
     SelfFilterConfig,

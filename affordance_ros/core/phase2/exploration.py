@@ -9,7 +9,7 @@ grasped object comes along), and perceives again once the features stop changing
 (the touch at the grasp's end, the object features seen from home): the camera cannot see the object
 through the hand, and the hand no longer feels it at home unless it carried it. The
 relation instance <effect, entity, behaviour(alpha)> is f_after - f0 with f = (C, object
-features) (core.entity_features); the simulator's ground truth (shape, dimensions, pose) is
+features) (core.phase2.features); the simulator's ground truth (shape, dimensions, pose) is
 stored beside it as the "perfect object information" baseline. Trials are seeded from (run
 seed, trial index) and each runs in a fresh PyBullet world, so the dataset does not depend on
 the worker count or the order of trials.
@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.entity_features import entity_vector
 from affordance_ros.core.perception.features import FEATURE_LENGTH
-from affordance_ros.core.relation_dataset import RelationRecord, RelationWriter
+from affordance_ros.core.phase2.dataset import RelationRecord, RelationWriter
+from affordance_ros.core.phase2.features import entity_vector
 
 SHAPE_ORDER = ("box", "cylinder", "sphere")
 PRESETS = {  # boxes, cylinders, spheres
@@ -112,8 +112,8 @@ def shape_schedule(config: Phase2Config) -> list[str]:
 
 
 def phase2_trials(config: Phase2Config, object_config=None) -> list[Phase2Trial]:
+    from affordance_ros.core.cell.config import SimCellConfig
     from affordance_ros.core.sim import objects as obj
-    from affordance_ros.core.sim.config import SimCellConfig
 
     ocfg = object_config or SimCellConfig().objects
     out = []
@@ -192,14 +192,14 @@ def _perceive(cell, extractor, noise: bool):
 def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = None,
                      sim_config=None, motion_config=None, perception_config=None) -> dict:
     """Execute one Phase II trial in a fresh cell; returns the relation-instance record
-    (core.relation_dataset) as a dict, with `extra` outcome details."""
+    (core.phase2.dataset) as a dict, with `extra` outcome details."""
     from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
     from affordance_ros.core.motion.grasp_reflex import hand_closure
     from affordance_ros.core.motion.primitives import plan_home, plan_primitive
     from affordance_ros.core.motion.swing_hand import PlanningError
     from affordance_ros.core.perception import RangeFeatureExtractor
+    from affordance_ros.core.perception.tactile import TouchPerception
     from affordance_ros.core.sim import SimCell
-    from affordance_ros.core.tactile import TouchPerception
 
     cfg = config or Phase2Config()
     mcfg = motion_config or MotionConfig()
@@ -320,7 +320,7 @@ def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, worker
                        for t in todo)
             pool = None
         else:
-            pool = mp.get_context("spawn").Pool(  # see core.phase1: no fork under rclpy
+            pool = mp.get_context("spawn").Pool(  # see core.phase1.exploration: no fork under rclpy
                 workers, initializer=_init, initargs=((grasp, config, sim_config,
                                                        motion_config),))
             results = pool.imap(_run, todo, chunksize=1)

@@ -8,7 +8,7 @@ batch run, a parallel batch run and the node graph's explorer execute the same t
 
 Each execution is appended, as the time series primitive discovery needs (hand speed,
 direction, raw / convolved / binary touch, touch state, reflex state), to a JSON Lines dataset
-(`core.jsonl_store`): a crash loses at most the trial in flight and a rerun resumes.
+(`core.recording.jsonl`): a crash loses at most the trial in flight and a rerun resumes.
 """
 
 from __future__ import annotations
@@ -21,8 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.discovery import DiscoveryConfig, ExecutionSeries, discover_primitives
-from affordance_ros.core.jsonl_store import JsonlWriter, read_jsonl
+from affordance_ros.core.phase1.discovery import (
+    DiscoveryConfig,
+    ExecutionSeries,
+    discover_primitives,
+)
+from affordance_ros.core.recording.jsonl import JsonlWriter, read_jsonl
 
 DATASET_FORMAT = "affordance_ros/phase1_executions"
 DATASET_VERSION = 1

@@ -1,0 +1,5 @@
+"""The robot cell's description, below motion, perception and the simulator: rigid-body
+geometry helpers (`geometry`), the cell's dimensions and physics constants (`config`,
+SimCellConfig: table, arm, hand, camera, object distribution), the generated URDF (`urdf`) and
+the hand's joints and tactile zones (`hand`). A hardware cell replaces the generated URDF with
+its own file; the rest describes the simulated one."""
