@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The test command: setup (quick when done) -> ruff -> pytest. Extra arguments go to pytest.
+# The test command: setup (quick when done) -> ruff -> import layers -> pytest. Extra arguments go to pytest.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
@@ -7,5 +7,7 @@ source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 echo "== ruff check"
 ruff check .
+echo "== lint-imports"
+lint-imports --no-cache
 echo "== pytest"
 exec python -m pytest "$@"

@@ -7,6 +7,8 @@ import array
 
 import numpy as np
 
+from affordance_ros.core.phase1.discovery import Primitive
+
 _FLOAT_ENCODINGS = {"32FC1": np.float32, "64FC1": np.float64}
 
 
@@ -130,7 +132,6 @@ def primitives_from_array(msg, on_error) -> list:
 
 def primitive_from_msg(m):
     """A core Primitive from a BehaviorPrimitive; ValueError on unknown codes."""
-    from affordance_ros.core.phase1.discovery import Primitive
 
     touch = {v: k for k, v in _TOUCH_CODES.items()}
     direction = {v: k for k, v in _DIRECTION_CODES.items()}

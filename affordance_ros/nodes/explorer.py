@@ -55,6 +55,7 @@ from affordance_interfaces.srv import (
     SpawnObject,
 )
 from affordance_ros.core.motion.execution import placement_jitter
+from affordance_ros.core.perception.features import FEATURE_LENGTH
 from affordance_ros.core.perception.stages import as_pose
 from affordance_ros.core.phase1.discovery import table_report
 from affordance_ros.core.phase1.exploration import Phase1Config, trial_specs
@@ -565,8 +566,6 @@ def nearest_object(msg: ObjectArray, camera_pose, spot_xy):
 
 
 def object_features(obj) -> list[float]:
-    from affordance_ros.core.perception.features import FEATURE_LENGTH
-
     return [0.0] * FEATURE_LENGTH if obj is None else [float(v) for v in obj.features]
 
 

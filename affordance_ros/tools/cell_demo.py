@@ -38,12 +38,18 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import quaternion_to_matrix
+from affordance_ros.core.motion import DEFAULT_TRIAL_OBJECT as obj
+from affordance_ros.core.motion import ArmKinematics, MotionConfig, plan_swing_hand
+from affordance_ros.nodes.common import latched_qos, stamp_to_sec, stream_qos
 from affordance_ros.tools.graph import (
     GraphProbe,
     NodeProcess,
     NodeProcessError,
     isolated_domain,
 )
+from affordance_ros.tools.ros2run import package_prefix
 
 STATE_NAMES = {0: "OFF", 1: "ON", 2: "ONF"}
 SIM_TIME = {"use_sim_time": True}
@@ -63,7 +69,6 @@ HIT_MIN_DISPLACEMENT = 0.03  # [m]
 
 def config_file(node: str) -> Path:
     """The installed parameter file of `node` (<prefix>/share/affordance_ros/config)."""
-    from affordance_ros.tools.ros2run import package_prefix
 
     return package_prefix("affordance_ros") / "share/affordance_ros/config" / f"{node}.yaml"
 
@@ -81,7 +86,6 @@ class Cell:
         from affordance_interfaces.action import ExecuteBehavior
         from affordance_interfaces.msg import BehaviorEvent, ObjectArray, TouchSignal, TouchState
         from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
-        from affordance_ros.nodes.common import latched_qos, stamp_to_sec, stream_qos
 
         self.probe, self.nodes = probe, nodes
         node = probe.node
@@ -134,7 +138,6 @@ class Cell:
     def ground_truth(self):
         """(sim time [s], [ObjectState]) from /sim_bridge/object_ground_truth."""
         from affordance_interfaces.srv import GetObjectGroundTruth
-        from affordance_ros.nodes.common import stamp_to_sec
 
         res = self.call(self.truth_client, GetObjectGroundTruth.Request())
         return stamp_to_sec(res.stamp), list(res.objects)
@@ -148,7 +151,6 @@ class Cell:
 
     def spawn_default_object(self):
         from affordance_interfaces.srv import SpawnObject
-        from affordance_ros.core.motion import DEFAULT_TRIAL_OBJECT as obj
 
         res = self.call(self.spawn_client, SpawnObject.Request(
             shape=obj.shape, dimensions=list(obj.dimensions), mass=obj.mass))
@@ -172,8 +174,6 @@ def position(p) -> np.ndarray:
 
 
 def camera_to_world(pose_msg, point) -> np.ndarray:
-    from affordance_ros.core.cell.geometry import quaternion_to_matrix
-
     q = pose_msg.pose.orientation
     return quaternion_to_matrix([q.x, q.y, q.z, q.w]) @ point + position(pose_msg.pose.position)
 
@@ -203,8 +203,6 @@ def wait_future(cell: Cell, what: str, future, timeout: float):
 # ---------------------------------------------------------------------- stage 1
 def stage_perception(cell: Cell) -> None:
     """Spawn the default trial object, let it settle, compare ground truth and perception."""
-    from affordance_ros.core.motion import DEFAULT_TRIAL_OBJECT as obj
-    from affordance_ros.nodes.common import stamp_to_sec
 
     print(f"\n== stage 1: spawn the default trial object ({obj.shape} "
           f"{' x '.join(f'{100 * d:g}' for d in obj.dimensions)} cm, {obj.mass} kg) and "
@@ -299,8 +297,6 @@ def plan_release_time(speed: float) -> tuple[float, str]:
     """Plan the slow swing in-process (the controller's core and its installed config) and
     pick the middle of the withdraw phase: the object is in the hand then, the reflex is
     disabled and the hand opens on the way back."""
-    from affordance_ros.core.cell.config import SimCellConfig
-    from affordance_ros.core.motion import ArmKinematics, MotionConfig, plan_swing_hand
 
     config = MotionConfig.from_yaml(config_file("motion_controller"))
     kinematics = ArmKinematics.from_sim_config(SimCellConfig())
@@ -330,7 +326,6 @@ def trials(quick: bool) -> list[Trial]:
 def execute(cell: Cell, trial: Trial, timeout: float = 120.0) -> TrialRun:
     """Send one goal; while it runs, snapshot the object's ground truth every POLL_PERIOD."""
     from affordance_interfaces.msg import BehaviorEvent
-    from affordance_ros.nodes.common import stamp_to_sec
 
     run = TrialRun(trial)
     _, (run.start,) = cell.ground_truth()

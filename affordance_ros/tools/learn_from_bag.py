@@ -39,8 +39,12 @@ from affordance_ros.core.offline.sessions import (
     rebuild_phase1,
     rebuild_relations,
 )
+from affordance_ros.core.phase1.discovery import table_report
+from affordance_ros.core.phase2.learning import LearningConfig, resplit_note
 from affordance_ros.core.recording import BagError, open_bag
-from affordance_ros.nodes.bag_io import MessageTypeError
+from affordance_ros.nodes.bag_io import MessageTypeError, deserialize
+from affordance_ros.nodes.conversions import primitive_from_msg
+from affordance_ros.tools.ros2run import package_prefix
 
 EXPECTED_TYPES = {
     "/tactile/signal": "affordance_interfaces/msg/TouchSignal",
@@ -59,8 +63,6 @@ def log(text: str) -> None:
 def default_config(name: str) -> Path:
     """config/<name> of the installed package, else of this source tree."""
     try:
-        from affordance_ros.tools.ros2run import package_prefix
-
         path = package_prefix("affordance_ros") / "share" / "affordance_ros" / "config" / name
         if path.exists():
             return path
@@ -79,7 +81,6 @@ def check_topics(bag, topics: Iterable[str]) -> None:
 def read(bag, topics: tuple[str, ...], what: str, stats: OrderStats) -> Iterator:
     """(topic, log_time_ns, message) in log-time order, with progress lines and bad messages
     skipped (logged)."""
-    from affordance_ros.nodes.bag_io import deserialize
 
     counts = bag.metadata.message_counts if bag.metadata else {}
     total = sum(counts.get(t, 0) for t in topics) or None
@@ -114,8 +115,6 @@ def read(bag, topics: tuple[str, ...], what: str, stats: OrderStats) -> Iterator
 
 def recorded_primitives(bag):
     """The latest /behaviors/primitives message of the recording (the live discovery)."""
-    from affordance_ros.nodes.bag_io import deserialize
-    from affordance_ros.nodes.conversions import primitive_from_msg
 
     last = None
     for m in bag.messages([PRIMITIVES_TOPIC]):
@@ -129,7 +128,6 @@ def run_phase1(bag, out: Path, settings: Phase1Settings, summary: dict) -> None:
     t0 = time.perf_counter()
     res = rebuild_phase1(read(bag, PHASE1_TOPICS, "Phase I", stats), out, settings,
                          source=f"recording {bag.path}", log=log)
-    from affordance_ros.core.phase1.discovery import table_report
 
     log(f"Phase I: {len(res.executions)} executions from "
         + ", ".join(f"{n} {t}" for t, n in res.counts.items())
@@ -154,8 +152,6 @@ def run_phase1(bag, out: Path, settings: Phase1Settings, summary: dict) -> None:
 
 
 def run_phase2(bag, out: Path, learning, behavior: str | None, summary: dict) -> None:
-    from affordance_ros.core.phase2.learning import resplit_note
-
     stats = OrderStats()
     log(f"Phase II: collecting {', '.join(PHASE2_TOPICS)}")
     res = rebuild_relations(read(bag, PHASE2_TOPICS, "Phase II", stats), out,
@@ -237,7 +233,6 @@ def main(argv: list[str] | None = None) -> int:
             log(f"discovery settings from {path}")
             run_phase1(bag, out / "phase1", settings, summary)
         if "phase2" in phases:
-            from affordance_ros.core.phase2.learning import LearningConfig
 
             path = Path(args.learning_config or default_config("affordance_learner.yaml"))
             params = dict(node_parameters(path, "affordance_learner").get("learning") or {})

@@ -21,11 +21,18 @@ from pathlib import Path
 import yaml
 
 from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.dataset import read_relations
 from affordance_ros.core.phase2.exploration import (
     PRESETS,
     Phase2Config,
     run_phase2_batch,
     select_primitive,
+)
+from affordance_ros.core.phase2.learning import (
+    LearningConfig,
+    learn_affordances,
+    resplit_summary,
+    write_reports,
 )
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
@@ -52,12 +59,6 @@ def _progress(iterable, total):
 def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2, **config) -> dict:
     """Algorithm 2 + the effect predictor on `dataset`; model and reports into `out`.
     `config`: further LearningConfig fields (e.g. channels)."""
-    from affordance_ros.core.phase2.dataset import read_relations
-    from affordance_ros.core.phase2.learning import (
-        LearningConfig,
-        learn_affordances,
-        write_reports,
-    )
 
     data = read_relations(dataset)
     t0 = time.perf_counter()
@@ -114,7 +115,6 @@ def main(argv=None) -> int:
                     print(f"effect predictor ({ev.name} features): balanced test accuracy "
                           f"{ev.test_balanced_accuracy:.3f}")
             if r.resplits:
-                from affordance_ros.core.phase2.learning import resplit_summary
 
                 print(resplit_summary(r.resplits, len(r.test_index)).replace("**", ""))
     except (ValueError, OSError) as exc:

@@ -34,6 +34,19 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.exploration import (
+    Phase2Config,
+    run_phase2_batch,
+    select_primitive,
+)
+from affordance_ros.core.report.scene_figure import demo_scene_figure
+from affordance_ros.tools.cell_demo import config_file
+from affordance_ros.tools.graph import GraphProbe, NodeProcess, NodeProcessError, isolated_domain
+from affordance_ros.tools.phase1_batch import main as phase1_batch_main
+from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
+from affordance_ros.tools.report import write_report
+
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
     # phase2 schedule preset, phase2 batch trials, phase2 graph trials, live checks, and
@@ -83,17 +96,6 @@ class Stage:
 
 
 def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
-    from affordance_ros.core.phase1.discovery import load_primitives
-    from affordance_ros.core.phase2.exploration import (
-        Phase2Config,
-        run_phase2_batch,
-        select_primitive,
-    )
-    from affordance_ros.tools.cell_demo import config_file
-    from affordance_ros.tools.graph import NodeProcess, NodeProcessError, isolated_domain
-    from affordance_ros.tools.phase1_batch import main as phase1_batch_main
-    from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
-
     p = PRESETS[preset]
     if out.exists():
         shutil.rmtree(out)
@@ -228,7 +230,6 @@ def call_service(domain: int, srv_type, name: str, request, timeout: float,
     """One service call from a short-lived probe node; a failed response raises. Idempotent
     calls pass attempts > 1: a new client's first response can be lost to discovery (see
     GraphProbe.call; seen once on sim_bridge ~/pause under load)."""
-    from affordance_ros.tools.graph import GraphProbe
 
     with GraphProbe(domain, name="pipeline") as probe:
         client = probe.node.create_client(srv_type, name)
@@ -297,12 +298,8 @@ def _checks(path: Path) -> list[dict]:
 
 
 def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dict]) -> Path:
-    from affordance_ros.tools.report import write_report
-
     scene = None
     try:  # a range image of a Phase II-like scene with the detected objects and surfaces
-        from affordance_ros.core.report.scene_figure import demo_scene_figure
-
         scene = out / "scene.png"
         demo_scene_figure(scene)
     except Exception as exc:  # the report says "not run"

@@ -37,7 +37,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase1.exploration import load_phase1_dataset
 from affordance_ros.core.report.doc import Doc
+from affordance_ros.core.report.scene_figure import demo_scene_figure
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_BENCHMARKS = REPO / "output" / "benchmarks" / "benchmarks.json"
@@ -116,7 +119,6 @@ def grasp_threshold(dataset_path: Path) -> dict | None:
     decision stump); with the bracketing speeds, the errors and the counts."""
     if not dataset_path.is_file():
         return None
-    from affordance_ros.core.phase1.exploration import load_phase1_dataset
 
     try:
         ds = load_phase1_dataset(dataset_path)
@@ -240,7 +242,6 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
         doc.not_run("Phase I (no primitives.json)")
         rep.not_run.append("phase1")
         return
-    from affordance_ros.core.phase1.discovery import load_primitives
 
     try:
         primitives = load_primitives(prims_file)
@@ -570,7 +571,6 @@ def main(argv=None) -> int:
     try:
         scene = args.scene
         if args.demo_scene:
-            from affordance_ros.core.report.scene_figure import demo_scene_figure
 
             scene = Path(args.out) / "scene.png"
             Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -15,8 +15,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from affordance_ros.core.cell.hand import TACTILE_ZONES
 from affordance_ros.core.perception.tactile_scenarios import ALL_SCENARIOS, ContactScenario
+from affordance_ros.nodes.common import sec_to_stamp, stamp_to_sec, stream_qos
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, isolated_domain
+from affordance_ros.tools.ros2run import package_prefix
 
 STATE_NAMES = {0: "OFF", 1: "ON", 2: "ONF"}
 
@@ -33,8 +36,6 @@ class ScenarioResult:
 
 
 def config_file() -> Path:
-    from affordance_ros.tools.ros2run import package_prefix
-
     installed = package_prefix("affordance_ros") / "share/affordance_ros/config"
     return installed / "tactile_preprocessor.yaml"
 
@@ -49,8 +50,6 @@ def stream_scenarios(probe: GraphProbe, scenarios: list[ContactScenario],
     from std_srvs.srv import Trigger
 
     from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
-    from affordance_ros.core.cell.hand import TACTILE_ZONES
-    from affordance_ros.nodes.common import sec_to_stamp, stamp_to_sec, stream_qos
 
     # Deep queues on our side: under CPU load this Python probe falls behind the node, and a
     # depth-100 reader then drops samples (measured: ~4% lost at 1 kHz with both cores busy).

@@ -23,8 +23,10 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from affordance_ros.core.cell.config import SimCellConfig
 from affordance_ros.core.cell.geometry import quaternion_angle, rotation_error
 from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, PALM_FRAME
+from affordance_ros.core.cell.urdf import cell_urdf
 
 __all__ = ["ArmKinematics", "IKResult"]
 
@@ -143,8 +145,6 @@ class ArmKinematics:
     def from_sim_config(cls, config=None, **kwargs) -> ArmKinematics:
         """Kinematics of the generated cell URDF for a SimCellConfig (default: defaults);
         rest_pose defaults to the config's arm rest pose."""
-        from affordance_ros.core.cell.config import SimCellConfig
-        from affordance_ros.core.cell.urdf import cell_urdf
 
         config = config or SimCellConfig()
         kwargs.setdefault("rest_pose", config.arm.rest_pose)

@@ -20,6 +20,7 @@ import numpy as np
 from affordance_ros.core.cell.hand import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, hand_closure
+from affordance_ros.core.motion.primitives import plan_primitive
 from affordance_ros.core.motion.swing_hand import Direction, SwingHandPlan, plan_swing_hand
 from affordance_ros.core.perception.tactile import (
     TouchPerception,
@@ -280,7 +281,6 @@ def run_primitive_trial(cell, primitives, alpha: float = 0.0, config: MotionConf
     cell with `obj` placed as in run_swing_hand_trial; the same planning and hand-over rules
     as the motion_controller node (a towards-self primitive starting with the hand closed
     beyond `holding_closure` keeps its grip while the reflex is on)."""
-    from affordance_ros.core.motion.primitives import plan_primitive
 
     cfg = config or MotionConfig()
     dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)

@@ -42,6 +42,17 @@ from affordance_ros.core.phase1.execution_feed import (
 )
 from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
 from affordance_ros.core.phase1.exploration import Phase1Config, dataset_header
+from affordance_ros.core.phase2.dataset import (
+    DatasetError,
+    RelationRecord,
+    RelationWriter,
+    read_relations,
+)
+from affordance_ros.core.phase2.learning import (
+    LearningConfig,
+    learn_affordances,
+    write_reports,
+)
 from affordance_ros.core.recording.jsonl import JsonlWriter
 
 PHASE1_TOPICS = ("/tactile/signal", "/hand/state", "/behaviors/events")
@@ -234,7 +245,6 @@ def compare_primitives(a: list[Primitive], b: list[Primitive]) -> dict:
 # -- Phase II ----------------------------------------------------------------------------------
 def relation_record(msg):
     """A RelationInstance message -> RelationRecord, as affordance_learner.on_relation does."""
-    from affordance_ros.core.phase2.dataset import RelationRecord
 
     return RelationRecord(trial=int(msg.trial_id), behavior=msg.behavior,
                           alpha=list(msg.parameters), features_before=list(msg.features_before),
@@ -257,7 +267,6 @@ class Phase2Result:
 def rebuild_relations(messages: Iterable[tuple[str, int, object]], output_dir: str | Path,
                       source: str = "recording", log: Log = print) -> Phase2Result:
     """relations.jsonl in `output_dir` from the /relation_instances messages."""
-    from affordance_ros.core.phase2.dataset import DatasetError, RelationWriter
 
     out = Path(output_dir)
     dataset = out / "relations.jsonl"
@@ -290,12 +299,6 @@ def rebuild_relations(messages: Iterable[tuple[str, int, object]], output_dir: s
 def learn_relations(result: Phase2Result, output_dir: str | Path, config=None,
                     behavior: str | None = None, log: Log = print) -> Phase2Result:
     """learn_affordances on the rebuilt dataset: model.npz and reports/ in `output_dir`."""
-    from affordance_ros.core.phase2.dataset import read_relations
-    from affordance_ros.core.phase2.learning import (
-        LearningConfig,
-        learn_affordances,
-        write_reports,
-    )
 
     out = Path(output_dir)
     data = read_relations(result.dataset)

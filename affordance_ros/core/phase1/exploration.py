@@ -21,12 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
+from affordance_ros.core.motion.swing_hand import plan_swing_hand
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     ExecutionSeries,
     discover_primitives,
 )
 from affordance_ros.core.recording.jsonl import JsonlWriter, read_jsonl
+from affordance_ros.core.sim import SimCell, SimCellConfig
 
 DATASET_FORMAT = "affordance_ros/phase1_executions"
 DATASET_VERSION = 1
@@ -189,8 +192,6 @@ def _worker_init(sim_config, motion_config):
 def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Config | None = None
                     ) -> dict:
     """Execute one trial on an in-process SimCell; return its dataset record."""
-    from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
-    from affordance_ros.core.motion.swing_hand import plan_swing_hand
 
     cfg = config or Phase1Config()
     mcfg = motion_config or MotionConfig()
@@ -218,7 +219,6 @@ def run_isolated_trial(spec: TrialSpec, sim_config=None, motion_config=None,
     """One trial in a fresh PyBullet world (~0.1 s to build): solver warm-start and contact
     caches left by earlier trials would otherwise make a record depend on the trial order,
     hence on the worker count."""
-    from affordance_ros.core.sim import SimCell
 
     with SimCell(sim_config) as cell:
         return run_batch_trial(cell, spec, motion_config, config)
@@ -250,8 +250,6 @@ def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int 
     `workers` > 1 runs trials in that many processes, one PyBullet world each; the records do
     not depend on the worker count (every trial is seeded from its spec). `progress(iterable,
     total)` wraps the result stream (e.g. a tqdm bar)."""
-    from affordance_ros.core.motion import MotionConfig
-    from affordance_ros.core.sim import SimCellConfig
 
     sim_config = sim_config or SimCellConfig()
     motion_config = motion_config or MotionConfig()

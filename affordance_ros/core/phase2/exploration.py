@@ -27,9 +27,18 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
+from affordance_ros.core.motion.grasp_reflex import hand_closure
+from affordance_ros.core.motion.primitives import plan_home, plan_primitive
+from affordance_ros.core.motion.swing_hand import PlanningError
+from affordance_ros.core.perception import RangeFeatureExtractor
 from affordance_ros.core.perception.features import FEATURE_LENGTH
+from affordance_ros.core.perception.tactile import TouchPerception
 from affordance_ros.core.phase2.dataset import RelationRecord, RelationWriter
 from affordance_ros.core.phase2.features import entity_vector
+from affordance_ros.core.sim import SimCell
+from affordance_ros.core.sim import objects as obj
 
 SHAPE_ORDER = ("box", "cylinder", "sphere")
 PRESETS = {  # boxes, cylinders, spheres
@@ -112,9 +121,6 @@ def shape_schedule(config: Phase2Config) -> list[str]:
 
 
 def phase2_trials(config: Phase2Config, object_config=None) -> list[Phase2Trial]:
-    from affordance_ros.core.cell.config import SimCellConfig
-    from affordance_ros.core.sim import objects as obj
-
     ocfg = object_config or SimCellConfig().objects
     out = []
     for i, shape in enumerate(shape_schedule(config)):
@@ -193,13 +199,6 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
                      sim_config=None, motion_config=None, perception_config=None) -> dict:
     """Execute one Phase II trial in a fresh cell; returns the relation-instance record
     (core.phase2.dataset) as a dict, with `extra` outcome details."""
-    from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
-    from affordance_ros.core.motion.grasp_reflex import hand_closure
-    from affordance_ros.core.motion.primitives import plan_home, plan_primitive
-    from affordance_ros.core.motion.swing_hand import PlanningError
-    from affordance_ros.core.perception import RangeFeatureExtractor
-    from affordance_ros.core.perception.tactile import TouchPerception
-    from affordance_ros.core.sim import SimCell
 
     cfg = config or Phase2Config()
     mcfg = motion_config or MotionConfig()

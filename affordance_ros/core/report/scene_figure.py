@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_z
 from affordance_ros.core.perception import RangeFeatureExtractor
 from affordance_ros.core.perception.debug import debug_image, surface_color
 from affordance_ros.core.perception.features import PerceptionResult
+from affordance_ros.core.sim import SimCell
 
 # A few objects of every shape spread over the table (shape, dims [m], (x, y), yaw [rad]).
 DEMO_OBJECTS = (
@@ -87,8 +89,6 @@ def demo_scene_figure(path: str | Path, *, seed: int = 0, objects=DEMO_OBJECTS,
                       sim_config=None) -> PerceptionResult:
     """A fresh SimCell with `objects` (shape, dims, (x, y), yaw) settled on the table, then
     render_scene_figure. About 1 s."""
-    from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_z
-    from affordance_ros.core.sim import SimCell
 
     with SimCell(sim_config, seed=seed) as cell:
         for shape, dims, xy, yaw in objects:
