@@ -28,17 +28,18 @@ explorer:
       size_min: 0.08             # [m] every dimension uniform in [size_min, size_max]
       size_max: 0.40
       alpha_max: 0.5             # [rad] approach direction alpha ~ U[-alpha_max, alpha_max]
-      settle_time: 0.3           # [s] batch mode: physics settling before f0
+      settle_time: 0.3           # [s] of cell time after placing, before the f0 frame
       home_duration: 1.0         # [s] batch mode: joint move to rest after the retreat
-      observe_hold: 0.3          # [s] batch mode: still before the first f_after frame
+      observe_hold: 0.3          # [s] still before the first f_after frame
       stable_tolerance: 0.01     # f_after: consecutive frames' features differ less than this
-      stable_interval: 0.2       # [s] batch mode: between the frames compared
+      stable_interval: 0.2       # [s] between the frames compared
       max_observe_time: 2.0      # [s] give up waiting for the scene to settle
       camera_noise: true         # batch mode: SR-4000 depth noise on f0 / f_after frames
       teleport_prepare: true     # batch mode: arm put at the grasp's start pose (no 2 s prepare)
       trajectory_point_rate: 20.0  # [Hz] batch mode: IK point rate of the grasp plan
+      observe_at: home           # f_after seen at: grasp_end (hand at the object) | home
+      self_filter: false         # batch mode: mask the robot's links in every frame
       behavior_signature: "open off->on reflex towards_object"   # the grasp, by its descriptor
-      frames_after_settle: 2     # /perception/objects frames to wait for after placing
       perception_timeout: 10.0   # [s wall]
     train_after_phase2: true     # call the learner's ~/train when Phase II is done
     check:                       # live /predict_effect checks on new objects (run: check / all)

@@ -55,19 +55,16 @@ from affordance_interfaces.srv import (
     SpawnObject,
 )
 from affordance_ros.core.motion.execution import placement_jitter
-from affordance_ros.core.perception.features import FEATURE_LENGTH
 from affordance_ros.core.perception.stages import as_pose
 from affordance_ros.core.phase1.discovery import table_report
 from affordance_ros.core.phase1.exploration import Phase1Config, trial_specs
-from affordance_ros.core.phase2.dataset import RelationRecord, RelationWriter
+from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.exploration import (
     Phase2Config,
-    feature_change,
-    half_extent_from_widths,
     phase2_trials,
     select_primitive,
 )
-from affordance_ros.core.phase2.features import entity_vector
+from affordance_ros.core.phase2.trial import Frame, Outcome, SeenObject, TrialError, phase2_trial
 from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
     ACK_TIMEOUT,
@@ -75,6 +72,7 @@ from affordance_ros.nodes.common import (
     latched_qos,
     run_node,
     sleep_wall,
+    stamp_to_sec,
     stream_qos,
     wait_for_acks,
 )
@@ -102,7 +100,6 @@ class Explorer(Node):
             self.phase2 = Phase2Config.from_dict({**asdict(self.phase2), "preset": preset})
         self.behavior_signature = p("phase2.behavior_signature",
                                     "open off->on reflex towards_object").value
-        self.frames_after_settle = int(p("phase2.frames_after_settle", 2).value)
         self.perception_timeout = float(p("phase2.perception_timeout", 10.0).value)
         self.learner_train = p("learner_train_service", "/affordance_learner/train").value
         self.train_after_phase2 = bool(p("train_after_phase2", True).value)
@@ -367,62 +364,41 @@ class Explorer(Node):
 
 
     # ------------------------------------------------------------------ Phase II
-    async def perceive(self, settle_frames: int):
-        """The latest /perception/objects frame after `settle_frames` new ones arrived."""
-        self.objects_msgs.clear()
-        deadline = time.monotonic() + self.perception_timeout
-        while len(self.objects_msgs) < settle_frames:
+    async def frame_after(self, settle: float) -> ObjectArray:
+        """The first /perception/objects frame whose image was taken `settle` seconds (of
+        the graph's clock: sim time with use_sim_time) or more after now."""
+        t_min = self.get_clock().now().nanoseconds * 1e-9 + settle
+        deadline = time.monotonic() + self.perception_timeout + settle
+        while True:
+            for msg in reversed(self.objects_msgs):
+                if stamp_to_sec(msg.header.stamp) >= t_min:
+                    return msg
             if time.monotonic() > deadline:
                 raise ExplorerError(f"no /perception/objects within {self.perception_timeout:.0f}"
                                     f" s (is range_features running?)")
             await self.sleep(0.02)
-        return self.objects_msgs[-1]
 
-    async def perceive_stable(self):
-        """f_after: wait until two consecutive frames agree (the scene stopped changing)."""
-        cfg = self.phase2
-        msg = await self.perceive(1)
-        prev = object_features(nearest_object(msg, self.camera_pose, self.object_spot)[0])
-        t0 = time.monotonic()
-        while True:
-            msg = await self.perceive(1)
-            obj, _ = nearest_object(msg, self.camera_pose, self.object_spot)
-            cur = object_features(obj)
-            if feature_change(cur, prev) < cfg.stable_tolerance:
-                return obj, True
-            if time.monotonic() - t0 > cfg.max_observe_time:
-                return obj, False
-            prev = cur
+    def seen_objects(self, msg: ObjectArray) -> list[SeenObject]:
+        """Perceived objects with their centres in the world frame (of /camera/pose)."""
+        out = []
+        for o in msg.objects:
+            p = np.array([o.position.x, o.position.y, o.position.z])
+            world = None
+            if self.camera_pose is not None:
+                rot, trans = self.camera_pose
+                world = rot @ p + trans
+            out.append(SeenObject(world, np.asarray(o.features, float),
+                                  tuple(float(s.width) for s in o.surfaces)))
+        return out
 
-    async def grasp_trial(self, trial, grasp, execution_id: int, predict=None):
-        """Place (or wait for) the object, perceive f0, [await predict(f0)], execute the grasp
-        aimed at the perceived object, note the touch, go home, perceive f_after once it is
-        stable."""
-        truth = await self.place_object(trial, trial.shape, trial.dimensions,
-                                        trial.orientation)
-        await self.call(self.touch_reset_client, Trigger.Request(), "reset touch",
-                        attempts=3)
-        obj0, world0 = nearest_object(await self.perceive(self.frames_after_settle),
-                                      self.camera_pose, self.object_spot)
-        f0 = entity_vector(self.convolved_touch, object_features(obj0))
-        if predict is not None:
-            await predict(f0)
-        goal = ExecuteBehavior.Goal(behavior=grasp.name, parameters=[trial.alpha],
-                                    execution_id=execution_id)
-        if world0 is not None:
-            goal.use_target = True
-            goal.target.x, goal.target.y = float(world0[0]), float(world0[1])
-            goal.target.z = 0.0  # the primitive keeps its reach height
-            goal.target_half_extent = half_extent_from_widths([s.width for s in obj0.surfaces])
-        result = await self.execute(goal)
-        # C after = the touch when the grasp ends (the hand still on the object); the object
-        # features after = the scene once the arm is home and no longer hides it
-        # (core.phase2.exploration)
-        touch_after = self.convolved_touch
-        home = await self.execute(ExecuteBehavior.Goal(behavior="home"))
-        obj1, settled = await self.perceive_stable()
-        f_after = entity_vector(touch_after, object_features(obj1))
-        return truth, f0, f_after, result, home, settled
+    async def grasp_trial(self, trial, grasp, execution_id: int, before_grasp=None):
+        """One Phase II trial through the graph: core.phase2.trial's procedure on this
+        node's GraphTrialCell. Returns the RelationRecord."""
+        try:
+            return await phase2_trial(GraphTrialCell(self, execution_id), trial, grasp,
+                                      self.phase2, before_grasp)
+        except TrialError as exc:
+            raise ExplorerError(str(exc)) from exc
 
     async def grasp_primitive(self):
         deadline = time.monotonic() + self.service_timeout
@@ -460,8 +436,8 @@ class Explorer(Node):
                     pred["res"] = await self.call(self.predict_client, req, "predict_effect",
                                                   attempts=3)
 
-                _, f0, f_after, result, _, _ = await self.grasp_trial(
-                    trial, grasp, 300001 + trial.index, predict)
+                rec = await self.grasp_trial(trial, grasp, 300001 + trial.index, predict)
+                f0, f_after = np.asarray(rec.features_before), np.asarray(rec.features_after)
                 p = pred["res"]
                 if not p.success:
                     raise ExplorerError(f"/predict_effect failed: {p.message}")
@@ -476,7 +452,7 @@ class Explorer(Node):
                                           "probabilities": list(p.probabilities)},
                             "observed": {"id": obs.category_id, "label": obs.category_label,
                                          "message": obs.message},
-                            "match": bool(match), "grasp": result.summary,
+                            "match": bool(match), "grasp": rec.extra["grasp"],
                             "features_before": f0.tolist(), "effect": (f_after - f0).tolist()})
                 self.get_logger().info(
                     f"[check {k}/{len(trials)}] box {np.round(trial.dimensions, 2).tolist()} m, "
@@ -506,18 +482,7 @@ class Explorer(Node):
         t_start = time.monotonic()
         try:
             for k, trial in enumerate(todo, start=1):
-                truth, f0, f_after, result, home, settled = await self.grasp_trial(
-                    trial, grasp, 200001 + trial.index)
-                rec = RelationRecord(
-                    trial.index, grasp.name, [trial.alpha], f0.tolist(), f_after.tolist(),
-                    seed=trial.seed, shape=trial.shape if truth is not None else "",
-                    dimensions=list(trial.dimensions) if truth is not None else [],
-                    pose=[] if truth is None else [
-                        truth.pose.position.x, truth.pose.position.y, truth.pose.position.z,
-                        truth.pose.orientation.x, truth.pose.orientation.y,
-                        truth.pose.orientation.z, truth.pose.orientation.w],
-                    extra={"grasp": result.summary, "home": home.summary,
-                           "settled": settled})
+                rec = await self.grasp_trial(trial, grasp, 200001 + trial.index)
                 d = rec.to_dict()
                 writer.append(d)
                 msg = RelationInstance(trial_id=trial.index, behavior=grasp.name,
@@ -546,27 +511,59 @@ class Explorer(Node):
             self.get_logger().info(f"Phase II done: {res.message}")
 
 
-# --- Phase II helpers (module level: pure functions of messages) ----------------------------
+class GraphTrialCell:
+    """core.phase2.trial's TrialCell on the node graph: sim_bridge services (or an operator)
+    place the object, /perception/objects and /tactile/signal perceive it, the
+    motion_controller's action executes the grasp and `home`."""
 
-def nearest_object(msg: ObjectArray, camera_pose, spot_xy):
-    """(ObjectFeatures msg, world centre) of the perceived object nearest the spot, or
-    (None, None). Without a camera pose the first (largest) object is taken."""
-    best, best_d, best_w = None, float("inf"), None
-    for o in msg.objects:
-        p = np.array([o.position.x, o.position.y, o.position.z])
-        if camera_pose is not None:
-            rot, trans = camera_pose
-            w = rot @ p + trans
-            d = float(np.hypot(w[0] - spot_xy[0], w[1] - spot_xy[1]))
-        else:
-            w, d = None, 0.0
-        if d < best_d:
-            best, best_d, best_w = o, d, w
-    return best, best_w
+    def __init__(self, explorer: Explorer, execution_id: int):
+        self.node = explorer
+        self.execution_id = execution_id
+        self.object_spot = tuple(explorer.object_spot)
 
+    async def place(self, trial) -> list[float] | None:
+        truth = await self.node.place_object(trial, trial.shape, trial.dimensions,
+                                             trial.orientation)
+        if truth is None:
+            return None
+        p, q = truth.pose.position, truth.pose.orientation
+        return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
 
-def object_features(obj) -> list[float]:
-    return [0.0] * FEATURE_LENGTH if obj is None else [float(v) for v in obj.features]
+    async def reset_touch(self) -> None:
+        await self.node.call(self.node.touch_reset_client, Trigger.Request(), "reset touch",
+                             attempts=3)
+
+    async def perceive(self, settle: float, record: bool) -> Frame:
+        msg = await self.node.frame_after(settle)
+        return Frame(self.node.seen_objects(msg), self.node.convolved_touch)
+
+    async def grasp(self, trial, behavior, target_xy, half_extent: float) -> Outcome:
+        goal = ExecuteBehavior.Goal(behavior=behavior.name, parameters=[trial.alpha],
+                                    execution_id=self.execution_id)
+        if target_xy is not None:
+            goal.use_target = True
+            goal.target.x, goal.target.y = float(target_xy[0]), float(target_xy[1])
+            goal.target.z = 0.0  # the primitive keeps its reach height
+            goal.target_half_extent = float(half_extent)
+        result = await self.node.execute(goal)
+        return Outcome(result.summary, self.node.convolved_touch)
+
+    async def home(self) -> Outcome:
+        result = await self.node.execute(ExecuteBehavior.Goal(behavior="home"))
+        return Outcome(result.summary, self.node.convolved_touch)
+
+    async def ground_truth(self) -> dict | None:
+        node = self.node
+        if node.operator_mode or not node.truth_client.service_is_ready():
+            return None
+        res = await node.call(node.truth_client, GetObjectGroundTruth.Request(),
+                              "object ground truth", attempts=3)
+        if not res.success or not res.objects:
+            return None
+        o = res.objects[0]
+        p, q = o.pose.position, o.pose.orientation
+        return {"position": [p.x, p.y, p.z], "orientation": [q.x, q.y, q.z, q.w],
+                "status": o.status}
 
 
 def main(args=None) -> int:

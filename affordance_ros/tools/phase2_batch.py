@@ -44,8 +44,7 @@ def phase2_config_from_yaml(path, node_name: str = "explorer") -> tuple[Phase2Co
     params = (doc.get(node_name) or {}).get("ros__parameters", {})
     section = dict(params.get("phase2", {}) or {})
     signature = section.pop("behavior_signature", SIGNATURE)
-    for key in ("frames_after_settle", "perception_timeout"):  # graph-only settings
-        section.pop(key, None)
+    section.pop("perception_timeout", None)  # a graph-only setting
     return Phase2Config.from_dict(section), signature
 
 

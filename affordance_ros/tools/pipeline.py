@@ -133,7 +133,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 launch("motion_controller", SIM_TIME)
                 launch("primitive_discovery", {**SIM_TIME, "output_dir": str(dirs["phase1"])})
                 launch("affordance_learner", {
-                    "dataset_path": str(dirs["explorer"] / "relations.jsonl"),
+                    **SIM_TIME, "dataset_path": str(dirs["explorer"] / "relations.jsonl"),
                     "model_output_path": str(dirs["phase2"] / "model.npz"),
                     "report_dir": str(dirs["phase2"]), "learning.seed": seed,
                     **{f"learning.{k}": v for k, v in p.get("learning", {}).items()}})
@@ -152,7 +152,8 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
 
             with Stage("Phase I through the graph", timings):
                 explorer = launch("explorer", log_name="explorer-phase1", params={
-                    "run": "phase1", "output_dir": str(dirs["explorer"]), "phase1.seed": seed,
+                    **SIM_TIME, "run": "phase1", "output_dir": str(dirs["explorer"]),
+                    "phase1.seed": seed,
                     "phase1.open_trials": p["p1_graph"][0],
                     "phase1.clenched_trials": p["p1_graph"][1]})
                 explorer.wait(timeout=3600)
@@ -181,7 +182,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     f"{res.planning_failures} unplannable")
                 pause(domain, False)
 
-            explorer_p2 = {"output_dir": str(dirs["explorer"]), "trial_limit": n_p2,
+            explorer_p2 = {**SIM_TIME, "output_dir": str(dirs["explorer"]), "trial_limit": n_p2,
                            "phase2.preset": p["p2_preset"], "phase2.seed": seed,
                            "check.count": p["checks"]}
             with Stage("Phase II through the graph", timings):

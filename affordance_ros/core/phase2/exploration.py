@@ -17,7 +17,6 @@ the worker count or the order of trials.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import multiprocessing as mp
 import time
@@ -28,16 +27,14 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
-from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
-from affordance_ros.core.motion.grasp_reflex import hand_closure
-from affordance_ros.core.motion.primitives import plan_home, plan_primitive
-from affordance_ros.core.motion.swing_hand import PlanningError
-from affordance_ros.core.perception import RangeFeatureExtractor
-from affordance_ros.core.perception.features import FEATURE_LENGTH
-from affordance_ros.core.perception.tactile import TouchPerception
-from affordance_ros.core.phase2.dataset import RelationRecord, RelationWriter
-from affordance_ros.core.phase2.features import entity_vector
-from affordance_ros.core.sim import SimCell
+from affordance_ros.core.phase2.dataset import RelationWriter
+from affordance_ros.core.phase2.trial import (
+    OBSERVE_AT,
+    SimTrialCell,
+    TrialError,
+    phase2_trial,
+    run_sync,
+)
 from affordance_ros.core.sim import objects as obj
 
 SHAPE_ORDER = ("box", "cylinder", "sphere")
@@ -72,6 +69,11 @@ class Phase2Config:
     # Batch mode: plan the grasp's palm line with IK at this point rate [Hz] (the follower
     # interpolates cubically; 20 Hz is within 0.1 mm of the node's 60 Hz and 3x cheaper).
     trajectory_point_rate: float = 20.0
+    # Where f_after is observed (core.phase2.trial): "home" (the arm beside the table first)
+    # or "grasp_end" (the paper's: the hand still at the object; needs the self-filter).
+    observe_at: str = "home"
+    # Batch mode: mask the robot's own links in every frame, as range_features does.
+    self_filter: bool = False
 
     def __post_init__(self):
         if min(self.boxes, self.cylinders, self.spheres) < 0:
@@ -82,6 +84,9 @@ class Phase2Config:
             raise ValueError("trajectory_point_rate must be > 0")
         if not 0 <= self.alpha_max < math.pi / 2:
             raise ValueError("alpha_max must be in [0, pi/2)")
+        if self.observe_at not in OBSERVE_AT:
+            raise ValueError(f"observe_at must be one of {', '.join(OBSERVE_AT)}, got "
+                             f"{self.observe_at!r}")
 
     @property
     def trials(self) -> int:
@@ -133,40 +138,7 @@ def phase2_trials(config: Phase2Config, object_config=None) -> list[Phase2Trial]
     return out
 
 
-# --- perception of the trial object -----------------------------------------------------------
-
-def select_object(objects, near_world_xy) -> object | None:
-    """The perceived object whose world centre is nearest `near_world_xy` (x, y)."""
-    best, best_d = None, float("inf")
-    for o in objects:
-        if o.position_world is None:
-            continue
-        d = float(np.hypot(*(np.asarray(o.position_world[:2]) - np.asarray(near_world_xy))))
-        if d < best_d:
-            best, best_d = o, d
-    return best
-
-
-def object_feature_vector(obj) -> np.ndarray:
-    """The 31 object features, all 0 (visibility 0) when the object is not seen."""
-    return np.zeros(FEATURE_LENGTH) if obj is None else np.asarray(obj.features, float)
-
-
-def half_extent_from_widths(widths, lo: float = 0.03, hi: float = 0.3) -> float:
-    """Half the object's largest horizontal surface extent [m] (surface widths w): how far
-    the swing's start pose must stay from the object centre."""
-    widths = [float(w) for w in widths]
-    return float(np.clip(max(widths) / 2, lo, hi)) if widths else lo
-
-
-def perceived_half_extent(obj, lo: float = 0.03, hi: float = 0.3) -> float:
-    return half_extent_from_widths([] if obj is None else [s.w for s in obj.surfaces], lo, hi)
-
-
-def feature_change(a, b) -> float:
-    """Largest absolute difference of two object feature vectors (stability test)."""
-    return float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float))))
-
+# --- the behaviour ----------------------------------------------------------------------------
 
 def select_primitive(primitives, signature: str):
     """The primitive matching "hand initial->final reflex|noreflex direction", e.g. the grasp
@@ -189,85 +161,19 @@ def select_primitive(primitives, signature: str):
 
 # --- one trial in-process ---------------------------------------------------------------------
 
-def _perceive(cell, extractor, noise: bool):
-    img = cell.render_camera(noise=noise)
-    return extractor.process(img.depth, img.confidence, img.intrinsics,
-                             (img.position, img.orientation)).objects
-
-
 def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = None,
                      sim_config=None, motion_config=None, perception_config=None) -> dict:
-    """Execute one Phase II trial in a fresh cell; returns the relation-instance record
-    (core.phase2.dataset) as a dict, with `extra` outcome details."""
-
+    """Execute one Phase II trial (core.phase2.trial) in a fresh in-process cell; returns the
+    relation-instance record (core.phase2.dataset) as a dict, with `extra` outcome details, or
+    {"trial": i, "planning_error": ...}."""
     cfg = config or Phase2Config()
-    mcfg = motion_config or MotionConfig()
-    extractor = RangeFeatureExtractor(perception_config)
-    with SimCell(sim_config, seed=trial.seed) as cell:
-        spot = np.asarray(cell.config.object_spot, float)
-        cell.spawn_object(trial.shape, trial.dimensions, orientation=trial.orientation)
-        cell.step(int(round(cfg.settle_time / cell.timestep)))
-        truth0 = cell.object_ground_truth()[0]
-        o0 = select_object(_perceive(cell, extractor, cfg.camera_noise), spot)
-        f0 = entity_vector(0.0, object_feature_vector(o0))
-        extra = {"status_before": truth0.status}
-        target = (np.array([spot[0], spot[1], mcfg.default_object_position[2]])
-                  if o0 is None else np.asarray(o0.position_world, float))
-        plan_cfg = dataclasses.replace(
-            mcfg, trajectory_point_rate=cfg.trajectory_point_rate,
-            prepare_duration=0.0 if cfg.teleport_prepare else mcfg.prepare_duration)
+    with SimTrialCell(trial, cfg, sim_config, motion_config, perception_config) as cell:
         try:
-            plan = plan_primitive(cell.kinematics, grasp, trial.alpha, None, plan_cfg,
-                                  start_configuration=cell.joint_state().positions[:7],
-                                  object_position=[target[0], target[1],
-                                                   mcfg.default_object_position[2]],
-                                  object_half_extent=perceived_half_extent(o0))
-        except PlanningError as exc:
+            rec = run_sync(phase2_trial(cell, trial, grasp, cfg))
+        except TrialError as exc:
             return {"trial": trial.index, "planning_error": str(exc)}
-        touch = TouchPerception()
-        if cfg.teleport_prepare:
-            cell.set_arm_configuration(plan.start_configuration)
-            cell.step()
-            extra["start_pose_touch"] = bool(np.any(cell.tactile().contact))
-        rec = execute_swing_hand(cell, plan, GraspReflex(mcfg), touch)
-        q = cell.joint_state().positions
-        holding = hand_closure(q[7:]) > 0.2
-        home = plan_home(cell.kinematics, q[:7], mcfg, cfg.home_duration, cfg.observe_hold)
-        rec_home = execute_swing_hand(cell, home, GraspReflex(mcfg), touch, holding=holding,
-                                      reset_perception=False)
-        # f_after: once two frames stable_interval apart agree (the scene stopped changing)
-        steps = max(1, int(round(cfg.stable_interval / cell.timestep)))
-        prev = object_feature_vector(select_object(_perceive(cell, extractor, False), spot))
-        waited = 0.0
-        while True:
-            cell.step(steps)
-            waited += steps * cell.timestep
-            cur_obj = select_object(_perceive(cell, extractor, False), spot)
-            cur = object_feature_vector(cur_obj)
-            if feature_change(cur, prev) < cfg.stable_tolerance or \
-                    waited >= cfg.max_observe_time:
-                break
-            prev = cur
-        if cfg.camera_noise:  # the stored frame has the sensor's noise, like f0
-            cur_obj = select_object(_perceive(cell, extractor, True), spot)
-        # C after = the touch when the grasp ends (hand still on the object); the object
-        # features after = the scene once the arm is home (the hand no longer hides it).
-        f_after = entity_vector(float(rec.convolved[-1]), object_feature_vector(cur_obj))
-        truth = cell.object_ground_truth()[0]
-        extra.update({
-            "status_after": truth.status, "reflex_triggered": rec.trigger_time is not None,
-            "touch_at_home": round(float(rec_home.convolved[-1]), 4),
-            "stopped_on_touch": rec.plan is not plan,  # the reach ended on touch ON
-            "touch_segments": [s.state.name for s in rec.touch_segments()],
-            "observe_wait": round(waited, 3), "settled": waited < cfg.max_observe_time,
-            "object_displacement": [round(float(v), 4) for v in
-                                    truth.position - truth0.position],
-            "sim_time": round(rec.t[-1] + rec_home.t[-1] + waited, 3)})
-        pose0 = [*truth0.position.tolist(), *truth0.orientation.tolist()]
-        return RelationRecord(trial.index, grasp.name, [trial.alpha], f0.tolist(),
-                              f_after.tolist(), seed=trial.seed, shape=trial.shape,
-                              dimensions=list(trial.dimensions), pose=pose0,
-                              extra=extra).to_dict()
+        rec.extra["sim_time"] = round(cell.cell.time, 3)
+    return rec.to_dict()
 
 
 # --- batch ------------------------------------------------------------------------------------
