@@ -24,7 +24,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.cluster import KMeans
 from sklearn.utils import check_random_state
-from sklearn.utils.validation import check_is_fitted
+from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 
@@ -50,7 +50,9 @@ class XMeans(ClusterMixin, BaseEstimator):
     """k-means with k chosen by BIC in [k_min, k_max].
 
     Learned attributes: cluster_centers_ (k, R), labels_ (n,), n_clusters_, bic_ (global BIC of
-    the kept model), history_ (list of (k, bic) per Improve-Params step), inertia_.
+    the kept model), history_ (list of (k, bic) per Improve-Params step), n_iter_ (number of
+    those steps; max_iter bounds the Lloyd iterations of each KMeans run within them),
+    inertia_, n_features_in_.
     """
 
     def __init__(self, k_min: int = 1, k_max: int = 5, n_init: int = 3, max_iter: int = 300,
@@ -75,11 +77,7 @@ class XMeans(ClusterMixin, BaseEstimator):
             return self._fit(X)
 
     def _fit(self, X):
-        x = np.asarray(X, dtype=np.float64)
-        if x.ndim == 1:
-            x = x[:, None]
-        if x.ndim != 2 or x.shape[0] == 0 or not np.all(np.isfinite(x)):
-            raise ValueError(f"X must be a finite (n, d) array with n >= 1, got {x.shape}")
+        x = validate_data(self, X, dtype=np.float64)
         if not 1 <= self.k_min <= self.k_max:
             raise ValueError(f"need 1 <= k_min <= k_max, got {self.k_min}, {self.k_max}")
         rng = check_random_state(self.random_state)
@@ -128,13 +126,12 @@ class XMeans(ClusterMixin, BaseEstimator):
                 break  # no distinct structure left to split
         self.bic_, self.cluster_centers_, self.labels_ = best
         self.n_clusters_ = self.cluster_centers_.shape[0]
+        self.n_iter_ = len(self.history_)
         self.inertia_ = float(((x - self.cluster_centers_[self.labels_]) ** 2).sum())
         return self
 
     def predict(self, X) -> np.ndarray:
         check_is_fitted(self, "cluster_centers_")
-        x = np.asarray(X, dtype=np.float64)
-        if x.ndim == 1:
-            x = x[:, None]
+        x = validate_data(self, X, dtype=np.float64, reset=False)
         d = ((x[:, None, :] - self.cluster_centers_[None]) ** 2).sum(-1)
         return d.argmin(1)

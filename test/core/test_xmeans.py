@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from sklearn.base import clone
+from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from affordance_ros.core.xmeans import XMeans, bic_score
 
@@ -63,3 +64,22 @@ def test_bic_prefers_the_true_partition():
     one = bic_score(x, np.zeros(len(x), int), x.mean(0, keepdims=True), 1e-9)
     two = bic_score(x, truth, centres, 1e-9)
     assert two > one
+
+
+def test_input_validation_is_sklearns():
+    x, _ = blobs(2, 2, n_per=20)
+    model = XMeans(k_max=3, n_init=1, random_state=0).fit(x)
+    assert model.n_features_in_ == 2 and model.n_iter_ == len(model.history_)
+    with pytest.raises(ValueError, match="X has 3 features, but XMeans is expecting 2"):
+        model.predict(np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="Input X contains NaN"):
+        XMeans().fit(np.r_[x, [[np.nan, 0.0]]])
+    with pytest.raises(ValueError, match="Expected 2D array, got 1D array"):
+        XMeans().fit(x[:, 0])
+
+
+# Small settings keep the whole list to about a second. No check needs skipping; sklearn itself
+# skips check_array_api_input unless SCIPY_ARRAY_API=1 is set.
+@parametrize_with_checks([XMeans(k_max=3, n_init=1)])
+def test_sklearn_estimator_checks(estimator, check):
+    check(estimator)
