@@ -43,7 +43,8 @@ from sklearn.model_selection import (
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 from sklearn.utils import check_random_state
-from sklearn.utils.validation import check_is_fitted
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from affordance_ros.core.relation_dataset import SHAPES
 
@@ -313,7 +314,8 @@ class EffectPredictor(ClassifierMixin, BaseEstimator):
     """Standardise -> RBF SVC with searched (C, gamma) -> categories and probabilities.
 
     Given C and gamma, no search is run. Learned: scaler_ (StandardScaler), svc_ (SVC),
-    rbf_ (RBFDecision), classes_, search_ (SearchResult or None), C_, gamma_, temperature_.
+    rbf_ (RBFDecision), classes_, search_ (SearchResult or None), C_, gamma_, temperature_,
+    n_features_in_.
     """
 
     def __init__(self, search="coarse_to_fine", C=None, gamma=None, c_exponents=(-5, 15),
@@ -333,12 +335,12 @@ class EffectPredictor(ClassifierMixin, BaseEstimator):
         self.random_state = random_state
 
     def fit(self, X, y):
-        x = np.asarray(X, dtype=np.float64)
-        y = np.asarray(y)
-        if x.ndim != 2 or len(x) != len(y) or not np.all(np.isfinite(x)):
-            raise ValueError(f"need finite X (n, d) and y (n,), got {x.shape}, {y.shape}")
-        if len(np.unique(y)) < 2:
-            raise ValueError("the effect predictor needs at least 2 categories")
+        x, y = validate_data(self, X, y, dtype=np.float64)
+        check_classification_targets(y)
+        n_classes = len(np.unique(y))
+        if n_classes < 2:
+            raise ValueError(f"the effect predictor needs at least 2 categories, got "
+                             f"{n_classes} class")
         rng = check_random_state(self.random_state)
         self.scaler_ = StandardScaler().fit(x)
         xs = self.scaler_.transform(x)
@@ -369,12 +371,21 @@ class EffectPredictor(ClassifierMixin, BaseEstimator):
                 self.temperature_ = fit_temperature(scores, np.searchsorted(self.classes_, y))
         return self
 
-    def decision_function(self, X) -> np.ndarray:
+    def _ovr(self, X) -> np.ndarray:
+        """(n, n_classes) one-vs-rest scores, the basis of predict and predict_proba."""
         check_is_fitted(self, "rbf_")
-        return self.rbf_.ovr(self.scaler_.transform(np.asarray(X, float)))
+        x = validate_data(self, X, dtype=np.float64, reset=False)
+        return self.rbf_.ovr(self.scaler_.transform(x))
+
+    def decision_function(self, X) -> np.ndarray:
+        """One-vs-rest scores (n, n_classes); with two classes sklearn's (n,) shape, > 0
+        for classes_[1]."""
+        scores = self._ovr(X)
+        return scores[:, 1] - scores[:, 0] if len(self.classes_) == 2 else scores
 
     def predict_proba(self, X) -> np.ndarray:
-        return softmax(self.decision_function(X) / self.temperature_)
+        return softmax(self._ovr(X) / self.temperature_)
 
     def predict(self, X) -> np.ndarray:
-        return self.classes_[self.decision_function(X).argmax(1)]
+        scores = self._ovr(X)  # first: it raises NotFittedError before classes_ is read
+        return self.classes_[scores.argmax(1)]

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 from sklearn.datasets import make_classification
+from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
+from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from affordance_ros.core.effect_predictor import (
     EffectPredictor,
@@ -61,8 +63,6 @@ def test_estimator_contract():
 
 def test_coarse_to_fine_is_cheaper_than_the_grid_and_as_good():
     x, y = data(3, n=200, seed=4)
-    from sklearn.preprocessing import StandardScaler
-
     xs = StandardScaler().fit_transform(x)
     kw = dict(c_exponents=(-5, 15), gamma_exponents=(-15, 3), cv=3, random_state=0)
     grid = search_hyperparameters(xs, y, "grid", **kw)
@@ -119,3 +119,33 @@ def test_orientation_moments_tell_mirror_turns_apart_but_not_symmetric_ones():
     np.testing.assert_allclose(f[3, 6:15], g[0, 6:15], atol=1e-12)
     with pytest.raises(ValueError, match="pose must be 7 finite numbers"):
         perfect_features(["sphere"], [[0.2]], [[0.0]], [[0, 0, 0]])
+
+
+def test_input_validation_is_sklearns_and_binary_decision_is_svcs():
+    x, y = data(2, n=120)
+    p = EffectPredictor(C=2.0, gamma=0.05, random_state=0).fit(x, y)
+    assert p.n_features_in_ == 8
+    for method in (p.predict, p.predict_proba, p.decision_function):
+        with pytest.raises(ValueError, match="X has 3 features, but EffectPredictor is "
+                                             "expecting 8"):
+            method(x[:, :3])
+    with pytest.raises(ValueError, match="Input X contains NaN"):
+        clone(p).fit(np.where(np.eye(len(x), 8, dtype=bool), np.nan, x), y)
+    with pytest.raises(ValueError, match="Unknown label type"):
+        clone(p).fit(x, y + 0.5)
+    # two classes: sklearn's (n,) decision values, > 0 for classes_[1], the SVC's own
+    xs = StandardScaler().fit_transform(x)
+    ref = SVC(C=2.0, gamma=0.05).fit(xs, y).decision_function(p.scaler_.transform(x))
+    np.testing.assert_allclose(p.decision_function(x), ref, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(p.predict(x), p.classes_[(ref > 0).astype(int)])
+
+
+# Both paths of fit: given (C, gamma), and a search over a 2 x 2 exponent grid with 2 folds,
+# which keeps the list to a few seconds. No check needs skipping; sklearn itself skips
+# check_array_api_input unless SCIPY_ARRAY_API=1 is set, and the pandas check without pandas.
+@parametrize_with_checks([
+    EffectPredictor(C=1.0, gamma=0.1, n_jobs=1),
+    EffectPredictor(c_exponents=(0, 2), gamma_exponents=(-2, 0), cv=2, n_jobs=1),
+])
+def test_sklearn_estimator_checks(estimator, check):
+    check(estimator)
