@@ -88,6 +88,11 @@ class EffectModel:
         ids = [c.id for c in clustering.categories_]
         if sorted(int(c) for c in predictor.classes_) != ids:
             raise ValueError("the predictor was not trained on the clustering's category ids")
+        # The file keeps the input width only as the scaler's length, which load() requires
+        # to be ENTITY_LENGTH + alpha_dim; a mismatch here would write an unloadable model.
+        if predictor.n_features_in_ != ENTITY_LENGTH + alpha_dim:
+            raise ValueError(f"the predictor takes {predictor.n_features_in_} inputs, a model "
+                             f"with alpha_dim {alpha_dim} takes {ENTITY_LENGTH + alpha_dim}")
         return cls(behavior, int(alpha_dim), list(clustering.categories_),
                    channel_structure(clustering), predictor.scaler_.mean_.copy(),
                    predictor.scaler_.scale_.copy(), predictor.rbf_, predictor.temperature_,

@@ -143,6 +143,10 @@ def test_model_file_round_trip_and_errors(learned, tmp_path):
     np.testing.assert_allclose(p_a, p_b, rtol=0, atol=1e-12)
     # the in-memory model agrees with the sklearn predictor it came from
     np.testing.assert_array_equal(ids_b, result.computed.predictor.predict(x))
+    # a predictor whose input width does not fit alpha_dim would make an unloadable file
+    with pytest.raises(ValueError, match=r"takes \d+ inputs"):
+        EffectModel.from_fitted(result.clustering, result.computed.predictor, result.behavior,
+                                ds.alpha_dim + 1)
     pred = model.predict(ds.features_before[0], ds.alpha[0])
     assert pred.label == model.categories[pred.category_id].label
     assert pred.probabilities.shape == (4,) and abs(pred.probabilities.sum() - 1) < 1e-9
