@@ -2,6 +2,7 @@
 
 Layers, lowest first (each imports only from those before it; `.importlinter` checks it):
 
+- `common/`: config dataclasses from YAML / parameters, pacing against the wall clock.
 - `cell/`: the robot cell's description — geometry helpers, dimensions (SimCellConfig), the
   generated URDF, the hand's joints and tactile zones. Shared by motion, perception and sim.
 - `recording/`: rosbag2-compatible MCAP bags and append-only JSONL datasets.

@@ -20,9 +20,10 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from affordance_ros.core.common.pacing import Pacer
 from affordance_ros.core.recording import BagError, TopicFilter, adapt_to_offers, open_bag
 from affordance_ros.core.recording.config import PlayerConfig
-from affordance_ros.core.recording.playback import Pacer, playback_events
+from affordance_ros.core.recording.playback import playback_events
 from affordance_ros.nodes.bag_io import MessageTypeError, message_class, qos_request
 from affordance_ros.nodes.common import (
     ACK_TIMEOUT,

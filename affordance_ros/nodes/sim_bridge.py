@@ -34,8 +34,9 @@ from trajectory_msgs.msg import JointTrajectory
 
 from affordance_interfaces.msg import ObjectState, TactileContacts
 from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
+from affordance_ros.core.common.pacing import Pacer
 from affordance_ros.core.sim import SimCell, SimCellConfig
-from affordance_ros.core.sim.lockstep import Pacer, StreamSchedule
+from affordance_ros.core.sim.lockstep import StreamSchedule
 from affordance_ros.nodes.common import (
     latched_qos,
     run_node,
@@ -69,7 +70,7 @@ class SimBridge(Node):
         config = SimCellConfig.from_yaml(config_file) if config_file else SimCellConfig()
         self.cell = SimCell(config, seed=seed)
         self.schedule = StreamSchedule(rates, start_time=self.cell.time)
-        self.pacer = Pacer(self.real_time_factor, sim_start=self.cell.time)
+        self.pacer = Pacer(self.real_time_factor, start=self.cell.time)
 
         qos = stream_qos(depth)
         # 240 Hz: a keep-last 10 writer drops ticks a reader (a recorder) is 40 ms late for

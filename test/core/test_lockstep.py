@@ -1,6 +1,7 @@
 import pytest
 
-from affordance_ros.core.sim.lockstep import Pacer, StreamSchedule
+from affordance_ros.core.common.pacing import Pacer
+from affordance_ros.core.sim.lockstep import StreamSchedule
 
 
 def test_schedule_counts_publish_times_without_drift():
@@ -31,7 +32,7 @@ def test_schedule_odd_rate():
 
 def test_pacer_waits_in_proportion_to_factor():
     now = [100.0]
-    pacer = Pacer(2.0, sim_start=0.0, clock=lambda: now[0])
+    pacer = Pacer(2.0, start=0.0, clock=lambda: now[0])
     assert pacer.wait_time(1.0) == pytest.approx(0.5)  # 1 s of sim at 2x = 0.5 s wall
     now[0] += 0.7
     assert pacer.wait_time(1.0) == 0.0  # behind: no wait

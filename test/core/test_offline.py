@@ -48,7 +48,7 @@ def test_settings_come_from_the_nodes_yaml_files():
     learning = node_parameters(CONFIG / "affordance_learner.yaml", "affordance_learner")
     cfg = config_from_parameters(LearningConfig, learning["learning"], strict=True)
     assert cfg == LearningConfig()
-    with pytest.raises(OfflineError, match="unknown LearningConfig settings: bogus"):
+    with pytest.raises(OfflineError, match="unknown LearningConfig setting.*bogus"):
         config_from_parameters(LearningConfig, {"bogus": 1}, strict=True)
     with pytest.raises(OfflineError, match="no ros__parameters for nobody"):
         node_parameters(CONFIG / "affordance_learner.yaml", "nobody")

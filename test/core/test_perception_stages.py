@@ -87,7 +87,7 @@ def test_yaml_equals_dataclass_defaults():
 
 
 def test_config_rejects_unknown_keys_and_bad_values():
-    with pytest.raises(ValueError, match="unknown range_features parameters.*bogus"):
+    with pytest.raises(ValueError, match="unknown RangeFeaturesConfig setting.*bogus"):
         RangeFeaturesConfig.from_dict({"bogus": 1})
     cfg = RangeFeaturesConfig.from_dict({"roi_world_min": [0.4, -0.5, 0.7]})
     assert cfg.roi_world_min == (0.4, -0.5, 0.7)  # lists become tuples (hashable, frozen)

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from affordance_ros.core.common.pacing import Pacer
 from affordance_ros.core.recording import (
     BagError,
     BagWriter,
@@ -25,7 +26,7 @@ from affordance_ros.core.recording import (
     recover_bag,
 )
 from affordance_ros.core.recording.msgdefs import DELIMITER, field_types
-from affordance_ros.core.recording.playback import Pacer, playback_events
+from affordance_ros.core.recording.playback import playback_events
 from affordance_ros.core.recording.qos import dump_qos_profiles, parse_qos_profiles
 from affordance_ros.core.recording.reader import RecordedMessage, is_finished_mcap
 

@@ -35,7 +35,7 @@ def test_yaml_equals_defaults_and_rejects_unknown_keys():
     cfg = SimCellConfig.from_dict({"table": {"height": 0.7}, "object_spot": [0.6, 0.1]})
     assert cfg.table.height == 0.7 and cfg.table.width_y == 1.0
     assert cfg.object_spot_xyz == (0.6, 0.1, 0.7)
-    with pytest.raises(ValueError, match="unknown config key"):
+    with pytest.raises(ValueError, match="unknown TableConfig setting.*heigth"):
         SimCellConfig.from_dict({"table": {"heigth": 0.7}})
     with pytest.raises(ValueError, match="expected 2 values"):
         SimCellConfig.from_dict({"object_spot": [1, 2, 3]})

@@ -44,7 +44,7 @@ def test_yaml_equals_defaults_and_rejects_unknown_keys():
 
     params = yaml.safe_load(path.read_text())["motion_controller"]["ros__parameters"]
     assert params == MotionConfig().to_dict()  # same names, same order-free values
-    with pytest.raises(ValueError, match="unknown motion parameters"):
+    with pytest.raises(ValueError, match="unknown MotionConfig setting"):
         MotionConfig.from_dict({"closing_sped": 1.0})
     with pytest.raises(ValueError):
         MotionConfig.from_dict({"closing_speed": 0.0})

@@ -173,5 +173,5 @@ def test_bad_samples_rejected_without_state_change(kwargs, message):
 def test_config_validation():
     with pytest.raises(ValueError, match="onf_duration"):
         TactileConfig(onf_duration=0)
-    with pytest.raises(ValueError, match="unknown tactile parameters"):
+    with pytest.raises(ValueError, match="unknown TactileConfig setting"):
         TactileConfig.from_dict({"windowsize": 3})

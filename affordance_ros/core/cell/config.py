@@ -9,12 +9,11 @@ World frame: origin on the floor at the foot of the robot's vertical bar, +x tow
 from __future__ import annotations
 
 import dataclasses
-import math
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from affordance_ros.core.common.config import config_from_dict, config_from_yaml, config_to_dict
 
 
 @dataclass(frozen=True)
@@ -172,22 +171,16 @@ class SimCellConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> SimCellConfig:
         """Build from a (possibly partial) nested mapping; unknown keys raise ValueError."""
-        return _build(cls, data or {}, "")
+        return config_from_dict(cls, data)
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> SimCellConfig:
         """Load a YAML file holding the same nested mapping as `to_dict()`."""
-        import yaml
-
-        with open(path, encoding="utf-8") as stream:
-            data = yaml.safe_load(stream) or {}
-        if not isinstance(data, dict):
-            raise ValueError(f"{path}: top level must be a mapping")
-        return cls.from_dict(data)
+        return config_from_yaml(cls, path)
 
     def to_dict(self) -> dict[str, Any]:
         """Nested plain-Python mapping (tuples become lists), YAML-serialisable."""
-        return _to_plain(dataclasses.asdict(self))
+        return config_to_dict(self)
 
     def replace(self, **sections: Any) -> SimCellConfig:
         """Copy with whole sections or fields replaced (dicts are merged into sections)."""
@@ -196,63 +189,7 @@ class SimCellConfig:
             if isinstance(value, dict) and isinstance(data.get(key), dict):
                 data[key].update(value)
             elif dataclasses.is_dataclass(value):
-                data[key] = _to_plain(dataclasses.asdict(value))
+                data[key] = config_to_dict(value)
             else:
                 data[key] = value
         return SimCellConfig.from_dict(data)
-
-
-def _to_plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _to_plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_to_plain(v) for v in value]
-    return value
-
-
-def _convert(tp: Any, value: Any, where: str) -> Any:
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ValueError(f"{where}: expected a mapping, got {value!r}")
-        return _build(tp, value, where)
-    if origin is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, (list, tuple)):
-            raise ValueError(f"{where}: expected a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
-        if len(args) != len(value):
-            raise ValueError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
-    if origin in (typing.Union, types.UnionType):
-        raise ValueError(f"{where}: unsupported union type")
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ValueError(f"{where}: expected true/false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not float(value).is_integer():
-            raise ValueError(f"{where}: expected an integer, got {value!r}")
-        return int(value)
-    if tp is float:
-        if isinstance(value, bool):
-            raise ValueError(f"{where}: expected a number, got {value!r}")
-        out = float(value)
-        if not math.isfinite(out):
-            raise ValueError(f"{where}: must be finite, got {value!r}")
-        return out
-    return value
-
-
-def _build(cls: Any, data: dict[str, Any], prefix: str) -> Any:
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"unknown config key(s) in '{prefix or 'root'}': {unknown}")
-    kwargs = {
-        key: _convert(hints[key], value, f"{prefix}.{key}" if prefix else key)
-        for key, value in data.items()
-    }
-    return cls(**kwargs)

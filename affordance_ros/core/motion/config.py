@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+
 NODE_NAME = "motion_controller"
 
 
@@ -89,38 +91,12 @@ class MotionConfig:
     @classmethod
     def from_dict(cls, values: dict[str, Any] | None) -> MotionConfig:
         """Build from a flat mapping (e.g. the node's parameters); unknown keys raise."""
-        values = dict(values or {})
-        fields = {f.name: f for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - set(fields))
-        if unknown:
-            raise ValueError(f"unknown motion parameters: {unknown}")
-        kwargs = {}
-        for name, value in values.items():
-            default = getattr(cls, name, None)
-            if isinstance(default, bool):
-                if not isinstance(value, bool):
-                    raise ValueError(f"{name}: expected true/false, got {value!r}")
-            elif isinstance(default, tuple):
-                if len(value) != len(default):
-                    raise ValueError(f"{name}: expected {len(default)} values, got {len(value)}")
-                value = tuple(float(v) for v in value)
-            elif isinstance(value, bool):
-                raise ValueError(f"{name}: expected a number, got {value!r}")
-            else:
-                value = float(value)
-            kwargs[name] = value
-        return cls(**kwargs)
+        return config_from_dict(cls, values)
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> MotionConfig:
         """Load a ROS 2 params file (`<node>: ros__parameters: {...}`) or a flat mapping."""
-        import yaml
-
-        with open(path, encoding="utf-8") as stream:
-            data = yaml.safe_load(stream) or {}
-        if node_name in data:
-            data = data[node_name].get("ros__parameters", {})
-        return cls.from_dict(data)
+        return config_from_yaml(cls, path, node_name)
 
     def to_dict(self) -> dict[str, Any]:
         """Flat mapping of plain values (tuples -> lists), as the node declares them."""

@@ -21,12 +21,12 @@ import heapq
 import itertools
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from affordance_ros.core.common import config as common_config
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     ExecutionSeries,
@@ -70,33 +70,18 @@ class OfflineError(RuntimeError):
 def node_parameters(path: str | Path, node: str) -> dict:
     """The ros__parameters of `node` in a ROS 2 parameter file (nested groups stay dicts)."""
     try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise OfflineError(f"cannot read parameter file {path}: {exc}") from None
-    for key in (node, f"/{node}", "/**"):
-        section = (doc or {}).get(key) if isinstance(doc, dict) else None
-        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
-            return section["ros__parameters"]
-    raise OfflineError(f"{path} has no ros__parameters for {node}")
+        return common_config.node_parameters(path, node)
+    except ValueError as exc:
+        raise OfflineError(str(exc)) from None
 
 
 def config_from_parameters(config_cls, params: dict, strict: bool = False):
-    """A config dataclass from parameter values, as nodes.common.declare_config builds it
-    (lists become tuples where the default is a tuple). `strict`: unknown keys are errors."""
-    names = {f.name: f for f in fields(config_cls)}
-    unknown = sorted(set(params) - set(names))
-    if strict and unknown:
-        raise OfflineError(f"unknown {config_cls.__name__} settings: {', '.join(unknown)}")
-    values = {}
-    for name, value in params.items():
-        if name not in names:
-            continue
-        f = names[name]
-        if isinstance(f.default, tuple) and isinstance(value, list):
-            value = tuple(value)
-        values[name] = value
+    """A config dataclass from parameter values (common.config's conversion). `strict`:
+    unknown keys are errors; otherwise only the class's fields are taken (a node's file also
+    holds the node's own settings)."""
     try:
-        return config_cls(**values)
+        return common_config.config_from_dict(
+            config_cls, params if strict else common_config.fields_of(config_cls, params))
     except (TypeError, ValueError) as exc:
         raise OfflineError(f"invalid {config_cls.__name__} settings: {exc}") from None
 

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+
 CENTRE_METHODS = ("top", "centroid")
 
 
@@ -143,23 +145,14 @@ class RangeFeaturesConfig:
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> RangeFeaturesConfig:
         """Build from a flat mapping (e.g. ROS parameters); unknown keys raise ValueError."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown range_features parameters: {sorted(unknown)}")
-        return cls(**values)
+        return config_from_dict(cls, values)
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = "range_features"
                   ) -> RangeFeaturesConfig:
         """Read a ROS 2 parameter file (`<node_name>: ros__parameters: {...}`). Keys that are
-        not fields (the node's own parameters, e.g. topic or QoS settings) are ignored."""
-        import yaml
-
-        data = yaml.safe_load(Path(path).read_text())
-        params = data[node_name]["ros__parameters"]
-        known = {f.name for f in dataclasses.fields(cls)}
-        return cls.from_dict({k: v for k, v in params.items() if k in known})
+        not fields (the node's own parameters, e.g. topic or QoS settings) are left out."""
+        return config_from_yaml(cls, path, node_name, only_fields=True)
 
     def to_dict(self) -> dict[str, Any]:
         """Flat mapping with lists for the vectors (ROS parameter types)."""

@@ -24,6 +24,7 @@ from enum import IntEnum
 import numpy as np
 
 from affordance_ros.core.cell.hand import NUM_TACTILE_ZONES, PALM_ZONE
+from affordance_ros.core.common.config import config_from_dict
 
 
 class TouchState(IntEnum):
@@ -63,12 +64,7 @@ class TactileConfig:
 
     @classmethod
     def from_dict(cls, values: dict) -> TactileConfig:
-        known = {f for f in cls.__dataclass_fields__}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown tactile parameters: {sorted(unknown)}")
-        return cls(**values)
-
+        return config_from_dict(cls, values)
 
 def half_gaussian_window(window_size: int = 50, sigma: float = 0.5,
                          normalize: bool = True) -> np.ndarray:

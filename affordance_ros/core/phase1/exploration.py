@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.common.config import config_from_dict
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
 from affordance_ros.core.motion.swing_hand import plan_swing_hand
 from affordance_ros.core.phase1.discovery import (
@@ -60,12 +61,7 @@ class Phase1Config:
 
     @classmethod
     def from_dict(cls, values: dict | None) -> Phase1Config:
-        values = dict(values or {})
-        unknown = set(values) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown Phase I settings: {sorted(unknown)}")
-        return cls(**values)
-
+        return config_from_dict(cls, values)
 
 @dataclass(frozen=True)
 class TrialSpec:

@@ -21,9 +21,7 @@ line (crash mid-write) is reported and skipped by the reader and truncated by a 
 
 from __future__ import annotations
 
-import json
 import math
-import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,16 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.phase2.features import ENTITY_LENGTH, entity_feature_names
+from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter, read_jsonl
 
 DATASET_FORMAT = "affordance_ros/relation_instances"
 DATASET_VERSION = 1
 SHAPES = ("box", "cylinder", "sphere")
 EFFECT_TOLERANCE = 1e-6  # |effect - (after - before)| allowed (float round trips)
 
-
-
-class DatasetError(ValueError):
-    """The file is not a relation dataset, or a record in it is invalid (message says where)."""
 
 
 __all__ = ["DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "RelationDataset",
@@ -86,97 +81,26 @@ class RelationRecord:
         return d
 
 
-class RelationWriter:
-    """Append relation instances to `path`: a new file gets the header; an existing one is
-    resumed (its header's format, version and layout must match, and `config` too when given;
-    a torn last line is truncated first). Every line is flushed and fsynced before append()
-    returns, so a crash loses at most the instance being written."""
+class RelationWriter(JsonlWriter):
+    """Append relation instances to `path` (core.recording.jsonl's append-only store): a new
+    file gets the header; an existing one is resumed (its header's format, version and layout
+    must match, and `config` too when given; a torn last line is truncated first). Every line
+    is flushed and fsynced before append() returns, so a crash loses at most the instance
+    being written. Each record is validated before it is written."""
 
     def __init__(self, path: str | Path, source: str = "", config: dict | None = None):
-        self.path = Path(path)
-        header = dataset_header(source, config)
-        self.problems: list[str] = []
-        self.completed_trials: set[int] = set()
-        if self.path.exists() and self.path.stat().st_size > 0:
-            contents = _read_lines(self.path)
-            keys = ("format", "version", "entity_length", "feature_names")
-            if config is not None:
-                keys += ("config",)
-            diff = [k for k in keys if contents.header.get(k) != header.get(k)]
-            if diff:
-                raise DatasetError(f"{self.path} was written with different settings "
-                                   f"({', '.join(diff)}); use another file to start afresh")
-            self.problems = list(contents.problems)
-            self.completed_trials = {int(r["trial"]) for r in contents.records
-                                     if isinstance(r, dict) and isinstance(r.get("trial"), int)}
-            if contents.torn_tail:
-                with open(self.path, "r+b") as f:
-                    f.truncate(contents.valid_bytes)
-            self._file = open(self.path, "a", encoding="utf-8")
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w", encoding="utf-8")
-            self._write(header)
-
-    def _write(self, obj: dict) -> None:
-        self._file.write(json.dumps(obj, separators=(",", ":")) + "\n")
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        keys = ("format", "version", "entity_length", "feature_names")
+        super().__init__(path, dataset_header(source, config),
+                         match_keys=keys + (("config",) if config is not None else ()))
+        self.completed_trials: set[int] = {
+            int(r["trial"]) for r in self.existing
+            if isinstance(r, dict) and isinstance(r.get("trial"), int)}
 
     def append(self, record: RelationRecord | dict) -> None:
         d = record.to_dict() if isinstance(record, RelationRecord) else dict(record)
         _check_record(d, "record")
-        self._write(d)
+        super().append(d)
         self.completed_trials.add(int(d["trial"]))
-
-    def close(self) -> None:
-        if not self._file.closed:
-            self._file.close()
-
-    def __enter__(self) -> RelationWriter:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-@dataclass
-class _Lines:
-    header: dict
-    records: list
-    problems: list[str]
-    torn_tail: bool
-    valid_bytes: int
-
-
-def _read_lines(path: Path) -> _Lines:
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read relation dataset {path}: {exc}") from None
-    *complete, tail = data.split(b"\n")  # after the last newline: nothing, or a torn line
-    problems = []
-    torn = bool(tail.strip())
-    if torn:
-        problems.append(f"{path}: incomplete last line ({len(tail)} bytes, a crash mid-write?)"
-                        f" skipped")
-    if not complete:
-        raise DatasetError(f"{path} is empty" if not torn else f"{path}: header is incomplete")
-    try:
-        header = json.loads(complete[0])
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"{path}: header line is not JSON: {exc}") from None
-    if not isinstance(header, dict) or header.get("format") != DATASET_FORMAT:
-        raise DatasetError(f"{path} is not a {DATASET_FORMAT} dataset")
-    records = []
-    for k, line in enumerate(complete[1:], start=2):
-        if not line.strip():
-            continue
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError as exc:
-            raise DatasetError(f"{path}: line {k} is corrupt: {exc}") from None
-    return _Lines(header, records, problems, torn, len(data) - len(tail))
 
 
 @dataclass
@@ -261,7 +185,7 @@ def read_relations(path: str | Path) -> RelationDataset:
     """Read a dataset file; a torn last line is skipped and listed in `problems`; a corrupt
     line elsewhere, a wrong header or an invalid record raise DatasetError with its line."""
     path = Path(path)
-    contents = _read_lines(path)
+    contents = read_jsonl(path, DATASET_FORMAT)
     h = contents.header
     if h.get("version") != DATASET_VERSION:
         raise DatasetError(f"{path}: relation dataset version {h.get('version')!r}, this reader "

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.common.config import config_from_dict
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
     OBSERVE_AT,
@@ -93,18 +94,19 @@ class Phase2Config:
         return self.boxes + self.cylinders + self.spheres
 
     @classmethod
-    def from_dict(cls, values: dict | None) -> Phase2Config:
-        values = dict(values or {})
+    @staticmethod
+    def _prepare(values: dict) -> dict:
+        """`preset` (quick | default | paper) sets the three object counts."""
         preset = values.pop("preset", "")
         if preset:
             if preset not in PRESETS:
                 raise ValueError(f"unknown Phase II preset {preset!r} ({', '.join(PRESETS)})")
             values.update(dict(zip(("boxes", "cylinders", "spheres"), PRESETS[preset])))
-        unknown = set(values) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ValueError(f"unknown Phase II settings: {sorted(unknown)}")
-        return cls(**values)
+        return values
 
+    @classmethod
+    def from_dict(cls, values: dict | None) -> Phase2Config:
+        return config_from_dict(cls, values)
 
 @dataclass(frozen=True)
 class Phase2Trial:

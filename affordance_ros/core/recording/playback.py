@@ -8,8 +8,7 @@ of recorded time (as `ros2 bag play --clock` does). Looping replays the recordin
 from __future__ import annotations
 
 import dataclasses
-import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 from affordance_ros.core.recording.reader import RecordedMessage
 
@@ -44,32 +43,3 @@ def playback_events(messages: Iterable[RecordedMessage], *, rate: float = 1.0,
                 next_clock += clock_period_ns
         yield PlaybackEvent(wall_offset + (m.log_time_ns - start) * 1e-9 / rate,
                             m.log_time_ns, m)
-
-
-class Pacer:
-    """Sleeps until wall-clock offsets from a start, in short steps so a stop request (e.g.
-    SIGTERM shutting the ROS context) is seen within `step` seconds."""
-
-    def __init__(self, should_stop: Callable[[], bool] = lambda: False, step: float = 0.05,
-                 clock: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep):
-        self.should_stop = should_stop
-        self.step = step
-        self.clock = clock
-        self.sleep = sleep
-        self.start = clock()
-        self.max_lag = 0.0
-
-    def wait(self, offset: float) -> bool:
-        """False if asked to stop before offset was reached."""
-        while True:
-            if self.should_stop():
-                return False
-            remaining = self.start + offset - self.clock()
-            if remaining <= 0:
-                self.max_lag = max(self.max_lag, -remaining)
-                return True
-            self.sleep(min(remaining, self.step))
-
-    def elapsed(self) -> float:
-        return self.clock() - self.start

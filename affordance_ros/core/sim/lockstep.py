@@ -5,8 +5,6 @@ so that sim time runs at `real_time_factor` x wall-clock (ROS-free; the sim_brid
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 
 
 class StreamSchedule:
@@ -32,30 +30,3 @@ class StreamSchedule:
                 # skip publish times that fell inside this step
                 self._count[name] = math.floor((sim_time - self._start) * rate + 1e-6) + 1
         return out
-
-
-class Pacer:
-    """real_time_factor 1 = wall-clock pace, k = k x faster, 0 = as fast as possible."""
-
-    def __init__(self, real_time_factor: float, sim_start: float = 0.0,
-                 clock: Callable[[], float] = time.monotonic):
-        if not (math.isfinite(real_time_factor) and real_time_factor >= 0):
-            raise ValueError(f"real_time_factor must be >= 0, got {real_time_factor}")
-        self.real_time_factor = float(real_time_factor)
-        self._clock = clock
-        self.restart(sim_start)
-
-    def restart(self, sim_time: float) -> None:
-        self._wall0, self._sim0 = self._clock(), float(sim_time)
-
-    def wait_time(self, sim_time: float) -> float:
-        """Wall seconds to wait before sim time may pass `sim_time` (0 when behind)."""
-        if self.real_time_factor == 0:
-            return 0.0
-        due = self._wall0 + (sim_time - self._sim0) / self.real_time_factor
-        return max(0.0, due - self._clock())
-
-    def achieved(self, sim_time: float) -> float:
-        """Real-time factor achieved since the last restart."""
-        wall = self._clock() - self._wall0
-        return (sim_time - self._sim0) / wall if wall > 0 else 0.0
