@@ -12,8 +12,6 @@ arm's Jacobian) and the reflex state go out on /hand/state; life-cycle events on
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import sys
 import threading
 import time
@@ -42,14 +40,16 @@ from affordance_ros.core.motion import (
     GraspReflex,
     MotionConfig,
     PlanningError,
-    hand_closure,
-    plan_swing_hand,
 )
-from affordance_ros.core.motion.primitives import HOME_BEHAVIOR, plan_home, plan_primitive
+from affordance_ros.core.motion.goals import (
+    BehaviorRequest,
+    GoalError,
+    plan_request,
+    validate_request,
+)
 from affordance_ros.core.motion.swing_hand import Direction
 from affordance_ros.core.perception.tactile import TouchSample, TouchState
 from affordance_ros.core.phase1.discovery import load_primitives
-from affordance_ros.core.phase1.exploration import swing_disable_time
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
@@ -61,7 +61,16 @@ from affordance_ros.nodes.common import (
 )
 from affordance_ros.nodes.conversions import primitives_from_array
 
-SWING_HAND = "swing_hand"
+AUTO_ID_START = 1_000_000_000
+
+
+def request_from_goal(goal) -> BehaviorRequest:
+    return BehaviorRequest(
+        goal.behavior, tuple(float(v) for v in goal.parameters), bool(goal.hand_clenched),
+        bool(goal.disable_reflex), float(goal.reflex_disable_time),
+        float(goal.reflex_disable_fraction),
+        (goal.target.x, goal.target.y, goal.target.z) if goal.use_target else None,
+        float(goal.target_half_extent) if goal.use_target else 0.0)
 
 
 class Execution:
@@ -114,7 +123,10 @@ class MotionController(Node):
         self.lock = threading.Lock()
         self._steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.execution: Execution | None = None
-        self.next_id = 1
+        # Ids this controller assigns (goals with execution_id 0) start far above the ones
+        # callers number their trials with, so the two never meet in a recording.
+        self.next_id = AUTO_ID_START
+        self.used_ids: set[int] = set()
         self.q_arm = self.q_hand = None  # latest measured joints
         self.palm_velocity = np.zeros(3)
         self._arm_index = self._hand_index = None
@@ -229,9 +241,23 @@ class MotionController(Node):
 
     # ------------------------------------------------------------------ action
     def on_goal(self, goal) -> GoalResponse:
-        # Accept everything: a bad goal gets a failed *result* with the reason (more useful
-        # to a caller than a bare rejection).
+        """Refuse, with the reason logged, what cannot run: an invalid goal (core.motion.goals)
+        or one while another behaviour executes, or an execution id this controller has
+        already run (ids identify executions in the recorded streams)."""
+        try:
+            validate_request(request_from_goal(goal), self.primitives, self.config)
+        except GoalError as exc:
+            return self.reject(goal, str(exc))
+        if self.execution is not None:
+            return self.reject(goal, f"another behaviour is executing (execution "
+                               f"{self.execution.id})")
+        if goal.execution_id and goal.execution_id in self.used_ids:
+            return self.reject(goal, f"execution id {goal.execution_id} was already used")
         return GoalResponse.ACCEPT
+
+    def reject(self, goal, reason: str) -> GoalResponse:
+        self.get_logger().error(f"execute_behavior '{goal.behavior}' rejected: {reason}")
+        return GoalResponse.REJECT
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -249,72 +275,23 @@ class MotionController(Node):
             result.success, result.summary = False, reason
             return result
 
-        primitive = self.primitives.get(goal.behavior)
-        if goal.behavior not in (SWING_HAND, HOME_BEHAVIOR) and primitive is None:
-            known = ", ".join([SWING_HAND, HOME_BEHAVIOR, *sorted(self.primitives)])
-            return fail(f"unknown behaviour '{goal.behavior}' (known: {known})")
-        params = list(goal.parameters)
-        target, half = None, None
-        if goal.use_target:
-            target = [goal.target.x, goal.target.y, goal.target.z]
-            half = goal.target_half_extent if goal.target_half_extent > 0 else None
-            if not all(math.isfinite(v) for v in (*target, goal.target_half_extent)):
-                return fail("target must be finite")
-        if goal.behavior == HOME_BEHAVIOR and params:
-            return fail(f"{HOME_BEHAVIOR} takes no parameters")
-        if goal.behavior == SWING_HAND and len(params) not in (1, 2):
-            return fail(f"{SWING_HAND} takes parameters [V (m/s), alpha (rad)], got "
-                        f"{len(params)} values")
-        if primitive is not None and len(params) > 2:
-            return fail(f"primitive {goal.behavior} takes parameters [alpha (rad)] or "
-                        f"[alpha, V (m/s)], got {len(params)} values")
-        if not all(math.isfinite(v) for v in (*params, goal.reflex_disable_time,
-                                               goal.reflex_disable_fraction)):
-            return fail("parameters must be finite")
-        use_fraction = goal.disable_reflex and goal.reflex_disable_fraction >= 0
-        if use_fraction and (primitive is not None or goal.reflex_disable_fraction > 1):
-            return fail("reflex_disable_fraction must be in [0, 1] and applies to "
-                        f"{SWING_HAND} only")
-        if goal.disable_reflex and not use_fraction and goal.reflex_disable_time < 0:
-            return fail(f"reflex_disable_time must be >= 0, got {goal.reflex_disable_time}")
-        disable_time = (goal.reflex_disable_time if goal.disable_reflex and not use_fraction
-                        else -1.0)
         if not await self.wait_for_joint_states():
             return fail(f"no /joint_states within {self.joint_state_timeout:.0f} s")
-        if self.execution is not None:
+        if self.execution is not None:  # accepted while idle, another one started meanwhile
             return fail("another behaviour is executing")
-        holding = None
         try:
-            if goal.behavior == HOME_BEHAVIOR:
-                plan = plan_home(self.kinematics, self.q_arm, self.config)
-                if self.q_hand is not None and hand_closure(self.q_hand) > self.holding_closure:
-                    holding = self.q_hand.copy()
-            elif primitive is None:
-                speed, alpha = params[0], (params[1] if len(params) == 2 else 0.0)
-                plan = plan_swing_hand(self.kinematics, speed, alpha, goal.hand_clenched,
-                                       disable_time, self.config, object_position=target,
-                                       object_half_extent=half,
-                                       start_configuration=self.q_arm)
-                if use_fraction:
-                    plan = dataclasses.replace(plan, reflex_disable_time=swing_disable_time(
-                        plan.phases, goal.reflex_disable_fraction))
-            else:
-                alpha = params[0] if params else 0.0
-                plan = plan_primitive(self.kinematics, primitive, alpha,
-                                      params[1] if len(params) == 2 else None, self.config,
-                                      start_configuration=self.q_arm, object_position=target,
-                                      object_half_extent=half)
-                if goal.disable_reflex:
-                    plan = dataclasses.replace(plan, reflex_disable_time=disable_time)
-                if (primitive.direction == "towards_self" and self.q_hand is not None
-                        and hand_closure(self.q_hand) > self.holding_closure):
-                    holding = self.q_hand.copy()
-        except PlanningError as exc:
+            plan, holding = plan_request(request_from_goal(goal), self.primitives,
+                                         self.kinematics, self.config, self.q_arm,
+                                         self.q_hand, self.holding_closure)
+        except (GoalError, PlanningError) as exc:
             return fail(str(exc))
         disable_time = plan.reflex_disable_time
+        params = list(goal.parameters)
 
         execution_id = goal.execution_id or self.next_id
-        self.next_id = max(self.next_id, execution_id) + 1
+        if not goal.execution_id:
+            self.next_id += 1
+        self.used_ids.add(execution_id)
         # Planning blocked this executor (IK, ~0.1-0.2 s): let the queued /clock messages in,
         # then start a little in the future so the bridge and this node share the start time.
         await self.sleep_wall(0.02)

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.perception.tactile import TouchState
 from affordance_ros.core.phase1.discovery import ExecutionSeries, discover_primitives
 from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
@@ -13,7 +14,6 @@ from affordance_ros.core.phase1.exploration import (
     Phase1Config,
     load_phase1_dataset,
     run_phase1_batch,
-    swing_disable_time,
     trial_spec,
     trial_specs,
 )

@@ -18,6 +18,12 @@ def send_goal(probe, client, goal, timeout=60.0):
     return result.result().result, feedback, handle
 
 
+def rejected(probe, client, goal) -> bool:
+    future = client.send_goal_async(goal)
+    probe.wait_until(future.done, 20.0, "goal response")
+    return not future.result().accepted
+
+
 def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir):
     from rclpy.action import ActionClient
 
@@ -48,16 +54,34 @@ def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir)
     probe.wait_until(client.server_is_ready, 20.0, "execute_behavior server")
     probe.wait_matched(events, timeout=20.0)
 
-    # --- bad goals: failed results with a reason, the node keeps serving
-    res, _, _ = send_goal(probe, client, ExecuteBehavior.Goal(behavior="juggle"))
-    assert not res.success and "unknown behaviour 'juggle'" in res.summary
-    res, _, _ = send_goal(probe, client, ExecuteBehavior.Goal(behavior="swing_hand",
-                                                              parameters=[0.9, 0.0]))
-    assert not res.success and "speed V must be in [0, 0.7]" in res.summary
+    # --- bad goals: rejected in the goal callback (never accepted, then aborted), each with
+    # its reason in the controller's log; the node keeps serving
+    bad = [(ExecuteBehavior.Goal(behavior="juggle"), "unknown behaviour 'juggle'"),
+           (ExecuteBehavior.Goal(behavior="swing_hand", parameters=[1.5, 0.0]),
+            "speed V must be in [0, 0.7]"),
+           (ExecuteBehavior.Goal(behavior="swing_hand", parameters=[float("nan"), 0.0]),
+            "parameters must be finite"),
+           (ExecuteBehavior.Goal(behavior="swing_hand"), "takes parameters [V (m/s), alpha"),
+           (ExecuteBehavior.Goal(behavior="home", parameters=[0.1]), "home takes no parameters")]
+    for goal, reason in bad:
+        assert rejected(probe, client, goal), reason
+    probe.wait_until(lambda: all(r in controller.output() for _, r in bad), 10.0,
+                     "the rejection reasons in the controller's log")
 
-    # --- slow open-hand swing: the reflex encloses the object, the pull-back carries it
-    res, feedback, _ = send_goal(probe, client, ExecuteBehavior.Goal(
-        behavior="swing_hand", parameters=[0.1, 0.0]), timeout=90.0)
+    # --- slow open-hand swing: the reflex encloses the object, the pull-back carries it;
+    # a second goal while it runs is rejected
+    feedback = []
+    future = client.send_goal_async(ExecuteBehavior.Goal(behavior="swing_hand",
+                                                         parameters=[0.1, 0.0], execution_id=7),
+                                    feedback_callback=lambda m: feedback.append(m.feedback))
+    probe.wait_until(future.done, 20.0, "goal response")
+    assert future.result().accepted
+    assert rejected(probe, client, ExecuteBehavior.Goal(behavior="swing_hand",
+                                                        parameters=[0.1, 0.0]))
+    result = future.result().get_result_async()
+    probe.wait_until(result.done, 90.0, "action result")
+    res = result.result().result
+    assert res.execution_id == 7
     assert res.success, res.summary
     (state,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     assert state.status == "in_hand", (res.summary, state)
@@ -78,6 +102,12 @@ def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir)
     kinds = [e.event for e in events if e.execution_id == res.execution_id]
     assert kinds[0] == BehaviorEvent.STARTED and kinds[-1] == BehaviorEvent.SUCCEEDED
     assert BehaviorEvent.PHASE_CHANGED in kinds
+
+    # --- an execution id is used once; ids the controller assigns are its own
+    assert rejected(probe, client, ExecuteBehavior.Goal(behavior="home", execution_id=7))
+    assert "execution id 7 was already used" in controller.output()
+    res, _, _ = send_goal(probe, client, ExecuteBehavior.Goal(behavior="home"), timeout=60.0)
+    assert res.success and res.execution_id >= 1_000_000_000, res
 
     # --- cancel: the arm stops, the result says so
     future = client.send_goal_async(ExecuteBehavior.Goal(behavior="swing_hand",

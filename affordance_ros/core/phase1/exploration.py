@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from affordance_ros.core.common.config import config_from_dict
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
+from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.motion.swing_hand import plan_swing_hand
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
@@ -99,17 +100,6 @@ def trial_specs(config: Phase1Config) -> list[TrialSpec]:
     """All trials of a run: the open-hand ones, then the clenched ones."""
     return ([trial_spec(config, "open", i) for i in range(config.open_trials)]
             + [trial_spec(config, "clenched", i) for i in range(config.clenched_trials)])
-
-
-def swing_disable_time(phases: Sequence, fraction: float) -> float:
-    """Reflex-disable moment [s from the plan start] at `fraction` of the swing proper
-    (reach start .. withdraw end); < 0 (never) for a negative fraction. `phases` are the
-    plan's phases (objects with name / start / end)."""
-    if fraction < 0:
-        return -1.0
-    by_name = {p.name: p for p in phases}
-    start, end = by_name["reach"].start, by_name["withdraw"].end
-    return float(start + min(max(fraction, 0.0), 1.0) * (end - start))
 
 
 def series_from_record(spec: TrialSpec, record) -> ExecutionSeries:
