@@ -46,6 +46,9 @@ def pytest_collection_modifyitems(config, items):
         elif "phase1_batch_run" in fixtures:
             item.add_marker(pytest.mark.xdist_group("phase1_batch"))
             item.add_marker(pytest.mark.slow)
+            # about 70 s on an idle machine; over 300 s beside the smoke pipeline and a
+            # loaded CPU
+            item.add_marker(pytest.mark.timeout(PHASE1_BATCH_TIMEOUT))
         elif _uses_module_fixture(item):  # e.g. a learning run several tests check
             item.add_marker(pytest.mark.xdist_group(item.path.name))
 
@@ -117,6 +120,7 @@ def share_dir():
 # recording, the hardware swap with its primitives and model): one real-time Phase I through
 # the graph instead of one per test.
 SMOKE_SEED = 551
+PHASE1_BATCH_TIMEOUT = 900  # [s] the session's Phase I batch, made in the first user's setup
 SMOKE_TIMEOUT = 1200  # [s] the run takes about 5 minutes here, twice that on a loaded machine
 
 
