@@ -1,4 +1,5 @@
-# Experiment orchestrator (affordance_ros explorer). Phase I settings (phase1.*) equal
+# Experiment orchestrator (affordance_ros explorer): the fields of
+# affordance_ros.core.phase2.exploration.ExplorerConfig. Phase I settings (phase1.*) equal
 # affordance_ros.core.phase1.exploration.Phase1Config; the batch mode (python -m
 # affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
 explorer:
@@ -40,7 +41,7 @@ explorer:
       observe_at: home           # f_after seen at: grasp_end (hand at the object) | home
       self_filter: false         # batch mode: mask the robot's links in every frame
       behavior_signature: "open off->on reflex towards_object"   # the grasp, by its descriptor
-      perception_timeout: 10.0   # [s wall]
+    perception_timeout: 10.0     # [s wall] for a /perception/objects frame
     train_after_phase2: true     # call the learner's ~/train when Phase II is done
     check:                       # live /predict_effect checks on new objects (run: check / all)
       count: 3

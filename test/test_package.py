@@ -4,6 +4,7 @@ import ast
 import os
 from pathlib import Path
 
+import pytest
 import yaml
 
 from affordance_ros.core.perception.tactile import TactileConfig
@@ -67,6 +68,21 @@ def test_tactile_yaml_mirrors_core_defaults():
     params = params["tactile_preprocessor"]["ros__parameters"]
     params.pop("qos_depth")
     assert TactileConfig.from_dict(params) == TactileConfig()
+
+
+def test_explorer_yaml_is_explorer_config_and_rejects_unknown_keys():
+    from affordance_ros.core.common.config import config_from_dict, node_parameters
+    from affordance_ros.core.phase2.exploration import ExplorerConfig
+
+    params = node_parameters(ROOT / "config/explorer.yaml", "explorer")
+    assert params["phase2"].pop("preset") == ""  # a node-only alias that sets the counts
+    assert config_from_dict(ExplorerConfig, params) == ExplorerConfig()
+    with pytest.raises(ValueError, match=r"unknown CheckConfig setting.*'cuont'"):
+        config_from_dict(ExplorerConfig, {"check": {"cuont": 3}})
+    with pytest.raises(ValueError, match="unknown run stage"):
+        ExplorerConfig(run="phase3")
+    assert ExplorerConfig(run="all").stages == ["phase1", "phase2", "check"]
+    assert ExplorerConfig(run="idle").stages == []
 
 
 def test_interfaces_generated():

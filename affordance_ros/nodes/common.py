@@ -15,6 +15,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from affordance_ros.core.common.config import config_from_dict
+
 
 def stream_qos(depth: int = 100) -> QoSProfile:
     """Reliable keep-last QoS for sensor streams (depth 100 was lossless at 1 kHz here)."""
@@ -81,9 +83,19 @@ class SetupError(RuntimeError):
 
 
 def declare_config(node, config_cls, prefix: str = ""):
-    """Declare one ROS parameter per dataclass field (defaults from the dataclass) and return
-    the config built from the parameter values, so YAML files and core defaults share names.
-    An empty tuple default is declared as a string array (an empty list has no type)."""
+    """Declare one ROS parameter per dataclass field (defaults from the dataclass; a nested
+    dataclass field `f` becomes the group `f.`) and return the config built from the
+    parameter values with core.common.config's rules, so YAML files, parameter overrides and
+    core defaults share names and checks. An empty tuple default is declared as a string
+    array (an empty list has no type)."""
+    try:
+        return config_from_dict(config_cls, _declare_fields(node, config_cls, prefix))
+    except ValueError as exc:
+        node.get_logger().fatal(f"invalid parameters: {exc}")
+        raise SetupError(str(exc)) from None
+
+
+def _declare_fields(node, config_cls, prefix: str) -> dict:
     values = {}
     for f in dataclasses.fields(config_cls):
         if f.default is not dataclasses.MISSING:
@@ -93,14 +105,15 @@ def declare_config(node, config_cls, prefix: str = ""):
         else:
             raise TypeError(f"{config_cls.__name__}.{f.name} has no default")
         name = prefix + f.name
-        if isinstance(default, tuple) and not default:
+        if dataclasses.is_dataclass(default):
+            values[f.name] = _declare_fields(node, type(default), name + ".")
+        elif isinstance(default, tuple) and not default:
             value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY).value
-            values[f.name] = default if value is None else tuple(value)
-            continue
-        value = node.declare_parameter(
-            name, list(default) if isinstance(default, tuple) else default).value
-        values[f.name] = tuple(value) if isinstance(default, tuple) else value
-    return config_cls(**values)
+            values[f.name] = list(default if value is None else value)
+        else:
+            values[f.name] = node.declare_parameter(
+                name, list(default) if isinstance(default, tuple) else default).value
+    return values
 
 
 def _shut_down_within(seconds: float) -> bool:
@@ -153,9 +166,12 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     quiet_sigint.install()  # before rclpy.init, which chains its handler to this one
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = node_factory()
         spin(node)
+    except SetupError:  # logged where it was raised: exit 1 without a traceback
+        code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -174,5 +190,5 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
         quiet_sigint.restore()
-    return 0
+    return code
 

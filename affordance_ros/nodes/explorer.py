@@ -28,7 +28,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,9 +57,10 @@ from affordance_interfaces.srv import (
 from affordance_ros.core.motion.execution import placement_jitter
 from affordance_ros.core.perception.stages import as_pose
 from affordance_ros.core.phase1.discovery import table_report
-from affordance_ros.core.phase1.exploration import Phase1Config, trial_specs
+from affordance_ros.core.phase1.exploration import trial_specs
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.exploration import (
+    ExplorerConfig,
     Phase2Config,
     phase2_trials,
     select_primitive,
@@ -88,53 +89,42 @@ class ExplorerError(RuntimeError):
 class Explorer(Node):
     def __init__(self):
         super().__init__("explorer")
-        p = self.declare_parameter
-        self.run_mode = p("run", "phase1").value  # phase1 | phase2 | all | idle
-        self.stages = (["phase1", "phase2", "check"] if self.run_mode == "all"
-                       else [m.strip() for m in self.run_mode.split(",")])
-        self.operator_mode = bool(p("operator_mode", False).value)
-        self.phase1 = declare_config(self, Phase1Config, prefix="phase1.")
-        preset = p("phase2.preset", "").value  # quick | default | paper: sets the counts
-        self.phase2 = declare_config(self, Phase2Config, prefix="phase2.")
+        # phase2.preset (quick | default | paper) is not a field: it sets the three counts
+        preset = self.declare_parameter("phase2.preset", "").value
+        cfg = declare_config(self, ExplorerConfig)
         if preset:
-            self.phase2 = Phase2Config.from_dict({**asdict(self.phase2), "preset": preset})
-        self.behavior_signature = p("phase2.behavior_signature",
-                                    "open off->on reflex towards_object").value
-        self.perception_timeout = float(p("phase2.perception_timeout", 10.0).value)
-        self.learner_train = p("learner_train_service", "/affordance_learner/train").value
-        self.train_after_phase2 = bool(p("train_after_phase2", True).value)
-        self.check_count = int(p("check.count", 3).value)  # run=check / all: live checks
-        self.check_seed = int(p("check.seed", 1000).value)
-        self.object_shape = p("trial_object.shape", "box").value
-        self.object_dimensions = list(p("trial_object.dimensions", [0.05, 0.05, 0.07]).value)
-        self.object_mass = float(p("trial_object.mass", 0.2).value)
-        self.object_spot = list(p("object_spot", [0.65, 0.0]).value)
-        self.settle_time = float(p("settle_time", 0.3).value)  # [s wall] after spawning
-        self.action_timeout = float(p("action_timeout", 60.0).value)  # [s wall]
-        self.service_timeout = float(p("service_timeout", 10.0).value)
-        self.discovery_timeout = float(p("discovery_timeout", 300.0).value)  # report included
-        self.output_dir = Path(p("output_dir", "affordance_output/explorer").value)
-        self.exit_when_done = bool(p("exit_when_done", True).value)
-        self.trial_limit = int(p("trial_limit", 0).value)  # 0 = all trials of the config
-        sim = p("sim_bridge", "/sim_bridge").value
+            cfg = replace(cfg, phase2=Phase2Config.from_dict(
+                {**asdict(cfg.phase2), "preset": preset}))
+        self.config = cfg
+        self.run_mode, self.stages = cfg.run, cfg.stages
+        self.operator_mode = cfg.operator_mode
+        self.phase1, self.phase2 = cfg.phase1, cfg.phase2
+        self.behavior_signature = cfg.phase2.behavior_signature
+        self.perception_timeout = cfg.perception_timeout
+        self.train_after_phase2 = cfg.train_after_phase2
+        self.check_count, self.check_seed = cfg.check.count, cfg.check.seed
+        self.object_shape = cfg.trial_object.shape
+        self.object_dimensions = list(cfg.trial_object.dimensions)
+        self.object_mass = cfg.trial_object.mass
+        self.object_spot = list(cfg.object_spot)
+        self.settle_time = cfg.settle_time
+        self.action_timeout, self.service_timeout = cfg.action_timeout, cfg.service_timeout
+        self.discovery_timeout = cfg.discovery_timeout
+        self.output_dir = Path(cfg.output_dir)
+        self.exit_when_done, self.trial_limit = cfg.exit_when_done, cfg.trial_limit
+        sim = cfg.sim_bridge
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.reset_client = self.create_client(Trigger, f"{sim}/reset")
         self.spawn_client = self.create_client(SpawnObject, f"{sim}/spawn_object")
-        self.touch_reset_client = self.create_client(
-            Trigger, p("tactile_reset_service", "/tactile_preprocessor/reset").value)
-        self.discovery_client = self.create_client(
-            RunDiscovery, p("discovery_service", "/primitive_discovery/run_discovery").value)
-        self.action = ActionClient(self, ExecuteBehavior,
-                                   p("behavior_action",
-                                     "/motion_controller/execute_behavior").value)
+        self.touch_reset_client = self.create_client(Trigger, cfg.tactile_reset_service)
+        self.discovery_client = self.create_client(RunDiscovery, cfg.discovery_service)
+        self.action = ActionClient(self, ExecuteBehavior, cfg.behavior_action)
         self.truth_client = self.create_client(GetObjectGroundTruth,
                                                f"{sim}/object_ground_truth")
-        self.train_client = self.create_client(Trigger, self.learner_train)
+        self.train_client = self.create_client(Trigger, cfg.learner_train_service)
         self.predict_client = self.create_client(PredictEffect, "/predict_effect")
-        self.categorize_client = self.create_client(
-            CategorizeEffect, p("categorize_service",
-                                "/affordance_learner/categorize_effect").value)
+        self.categorize_client = self.create_client(CategorizeEffect, cfg.categorize_service)
         self.relation_pub = self.create_publisher(RelationInstance, "/relation_instances",
                                                   stream_qos(100))
         self.objects_msgs: list[ObjectArray] = []  # frames since the last clear
@@ -227,10 +217,6 @@ class Explorer(Node):
     async def explore(self):
         try:
             stages = self.stages
-            unknown = [m for m in stages if m not in ("phase1", "phase2", "check")]
-            if unknown:
-                raise ExplorerError(f"unknown run stage(s) {unknown} (phase1, phase2, check, "
-                                    f"all, idle; comma-separated)")
             if "phase1" in stages:
                 await self.run_phase1()
             if "phase2" in stages:

@@ -188,10 +188,8 @@ def main(args=None) -> int:
         nodes.append(SessionPlayer(overrides))
         return nodes[-1]
 
-    try:
-        run_node(factory, argv, spin=lambda node: node.play())
-    except SetupError:
-        return 1
+    if run_node(factory, argv, spin=lambda node: node.play()):
+        return 1  # the setup failed (logged)
     return 1 if nodes and nodes[-1].failed else 0
 
 

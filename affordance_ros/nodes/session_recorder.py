@@ -164,10 +164,7 @@ class SessionRecorder(Node):
 
 
 def main(args=None) -> int:
-    try:
-        return run_node(SessionRecorder, args)
-    except SetupError:
-        return 1
+    return run_node(SessionRecorder, args)
 
 
 if __name__ == "__main__":

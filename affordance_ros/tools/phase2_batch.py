@@ -18,11 +18,11 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
-import yaml
-
+from affordance_ros.core.common.config import node_parameters
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import read_relations
 from affordance_ros.core.phase2.exploration import (
+    GRASP_SIGNATURE,
     PRESETS,
     Phase2Config,
     run_phase2_batch,
@@ -36,16 +36,14 @@ from affordance_ros.core.phase2.learning import (
 )
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
-SIGNATURE = "open off->on reflex towards_object"
+SIGNATURE = GRASP_SIGNATURE
 
 
 def phase2_config_from_yaml(path, node_name: str = "explorer") -> tuple[Phase2Config, str]:
-    doc = yaml.safe_load(Path(path).read_text()) or {}
-    params = (doc.get(node_name) or {}).get("ros__parameters", {})
-    section = dict(params.get("phase2", {}) or {})
-    signature = section.pop("behavior_signature", SIGNATURE)
-    section.pop("perception_timeout", None)  # a graph-only setting
-    return Phase2Config.from_dict(section), signature
+    """The explorer's phase2 section (its `preset` expanded) and the grasp's signature."""
+    section = dict(node_parameters(path, node_name).get("phase2", {}) or {})
+    cfg = Phase2Config.from_dict(section)
+    return cfg, cfg.behavior_signature
 
 
 def _progress(iterable, total):

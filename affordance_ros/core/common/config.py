@@ -19,6 +19,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 
@@ -99,8 +100,9 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
         return config_from_dict(tp, value, where)
     if origin is tuple:
         args = typing.get_args(tp)
-        if not isinstance(value, (list, tuple)):
+        if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__"):
             raise ValueError(f"{where}: expected a list, got {value!r}")
+        value = list(value)  # also array.array (ROS array parameters) and numpy arrays
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
         if len(args) != len(value):
@@ -117,6 +119,8 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
         if not isinstance(value, bool):
             raise ValueError(f"{where}: expected true/false, got {value!r}")
         return value
+    if isinstance(value, np.generic):
+        value = value.item()
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not float(value).is_integer():

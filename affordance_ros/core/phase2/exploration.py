@@ -28,6 +28,7 @@ import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
 from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
     OBSERVE_AT,
@@ -39,6 +40,8 @@ from affordance_ros.core.phase2.trial import (
 from affordance_ros.core.sim import objects as obj
 
 SHAPE_ORDER = ("box", "cylinder", "sphere")
+GRASP_SIGNATURE = "open off->on reflex towards_object"
+EXPLORER_STAGES = ("phase1", "phase2", "check")
 PRESETS = {  # boxes, cylinders, spheres
     "quick": (150, 30, 30),
     "default": (600, 120, 120),
@@ -75,6 +78,8 @@ class Phase2Config:
     observe_at: str = "home"
     # Batch mode: mask the robot's own links in every frame, as range_features does.
     self_filter: bool = False
+    # The discovered primitive Phase II executes, by its descriptor (select_primitive).
+    behavior_signature: str = GRASP_SIGNATURE
 
     def __post_init__(self):
         if min(self.boxes, self.cylinders, self.spheres) < 0:
@@ -107,6 +112,75 @@ class Phase2Config:
     @classmethod
     def from_dict(cls, values: dict | None) -> Phase2Config:
         return config_from_dict(cls, values)
+
+@dataclass(frozen=True)
+class TrialObjectConfig:
+    """The small object of Phase I."""
+
+    shape: str = "box"
+    dimensions: tuple[float, ...] = (0.05, 0.05, 0.07)  # [m]
+    mass: float = 0.2  # [kg]
+
+
+@dataclass(frozen=True)
+class CheckConfig:
+    """Live /predict_effect checks on new objects (run: check / all)."""
+
+    count: int = 3
+    seed: int = 1000
+
+
+@dataclass(frozen=True)
+class ExplorerConfig:
+    """The explorer node's parameters (`config/explorer.yaml`): which stages run, both
+    phases' experiments, and where in the graph the services it calls live."""
+
+    run: str = "phase1"  # phase1 | phase2 | check, comma-separated; all | idle
+    operator_mode: bool = False  # hardware: an operator places every object
+    exit_when_done: bool = True
+    output_dir: str = "affordance_output/explorer"
+    trial_limit: int = 0  # only the first N trials (0 = all)
+    phase1: Phase1Config = field(default_factory=Phase1Config)
+    phase2: Phase2Config = field(default_factory=Phase2Config)
+    perception_timeout: float = 10.0  # [s wall] for a /perception/objects frame
+    train_after_phase2: bool = True
+    check: CheckConfig = field(default_factory=CheckConfig)
+    trial_object: TrialObjectConfig = field(default_factory=TrialObjectConfig)
+    object_spot: tuple[float, float] = (0.65, 0.0)  # [m] x, y of the trial spot
+    settle_time: float = 0.3  # [s wall] after spawning the Phase I object
+    action_timeout: float = 60.0  # [s wall] per execution
+    service_timeout: float = 10.0  # [s wall]
+    discovery_timeout: float = 300.0  # [s wall] discovery + report, learning
+    sim_bridge: str = "/sim_bridge"
+    tactile_reset_service: str = "/tactile_preprocessor/reset"
+    discovery_service: str = "/primitive_discovery/run_discovery"
+    behavior_action: str = "/motion_controller/execute_behavior"
+    learner_train_service: str = "/affordance_learner/train"
+    categorize_service: str = "/affordance_learner/categorize_effect"
+
+    def __post_init__(self):
+        unknown = [m for m in self.stages if m not in EXPLORER_STAGES]
+        if unknown:
+            raise ValueError(f"unknown run stage(s) {unknown} ({', '.join(EXPLORER_STAGES)}, "
+                             f"all, idle; comma-separated)")
+        if self.trial_limit < 0 or self.check.count < 0:
+            raise ValueError("trial_limit and check.count must be >= 0")
+        if min(self.perception_timeout, self.action_timeout, self.service_timeout,
+               self.discovery_timeout) <= 0 or self.settle_time < 0:
+            raise ValueError("timeouts must be > 0 and settle_time >= 0")
+
+    @property
+    def stages(self) -> list[str]:
+        if self.run == "all":
+            return list(EXPLORER_STAGES)
+        if self.run == "idle":
+            return []
+        return [m.strip() for m in self.run.split(",") if m.strip()]
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> ExplorerConfig:
+        return config_from_dict(cls, values)
+
 
 @dataclass(frozen=True)
 class Phase2Trial:
