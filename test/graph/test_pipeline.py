@@ -5,6 +5,7 @@ the graph consistent with the model, a report and a recording an independent rea
 can read."""
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -77,3 +78,71 @@ def test_smoke_pipeline_end_to_end(smoke_pipeline):
     assert len(relations) == preset["p2_graph"]
     assert all(len(r.effect) == 32 for r in relations)
     np.testing.assert_allclose([list(r.effect) for r in relations], ds.effect[graph])
+
+
+def test_graph_trial_is_the_batch_trial(smoke_pipeline):
+    """The explorer's Phase II trial through the graph and the same seeded trial in the batch
+    cell (core.phase2.trial: one procedure, two cells) give the same relation instance, up to
+    what differs between a real-time graph and the in-process cell (the camera's noise, a
+    prepare move instead of a teleport, the reflex's DDS latency)."""
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.exploration import (
+        Phase2Config,
+        phase2_trials,
+        run_phase2_trial,
+        select_primitive,
+    )
+    from affordance_ros.tools.cell_demo import config_file
+    from affordance_ros.tools.phase2_batch import phase2_config_from_yaml
+    from affordance_ros.tools.pipeline import PRESETS
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    out, preset = smoke_pipeline.out, PRESETS["smoke"]
+    ds = read_relations(out / "explorer" / "relations.jsonl")
+    k = int(np.flatnonzero(ds.trial >= preset["p2_batch"])[0])
+    cfg, signature = phase2_config_from_yaml(config_file("explorer"))
+    cfg = Phase2Config.from_dict({**asdict(cfg), "preset": preset["p2_preset"],
+                                  "seed": smoke_pipeline.seed})
+    trial = phase2_trials(cfg)[int(ds.trial[k])]
+    grasp = select_primitive(load_primitives(out / "phase1" / "primitives.json"), signature)
+    batch = run_phase2_trial(trial, grasp, cfg)
+    assert ds.behavior[k] == batch["behavior"] and ds.seed[k] == batch["seed"]
+    assert ds.alpha[k][0] == pytest.approx(batch["alpha"][0])
+    assert ds.shape[k] == batch["object"]["shape"]
+    assert ds.dimensions[k] == pytest.approx(batch["object"]["dimensions"])
+    f0_graph, f0_batch = ds.features_before[k], np.asarray(batch["features_before"])
+    eff_graph, eff_batch = ds.effect[k], np.asarray(batch["effect"])
+    assert f0_graph[1] == f0_batch[1] == 1.0  # seen before acting, in both
+    np.testing.assert_allclose(f0_graph[2:5], f0_batch[2:5], atol=0.03)  # centre, in noise
+    assert eff_graph[1] == eff_batch[1], (eff_graph[:5], eff_batch[:5])  # visibility change
+    assert eff_graph[0] == pytest.approx(eff_batch[0], abs=0.2)  # touch change
+    if eff_graph[1] == 0:  # still seen: it moved alike
+        np.testing.assert_allclose(eff_graph[2:5], eff_batch[2:5], atol=0.05)
+
+
+def test_one_time_base_in_the_recording(smoke_pipeline):
+    """Every stamped message of the main command's recording is in sim time, as its log time
+    is: no node of the simulated graph stamps with the wall clock."""
+    from rosbags.highlevel import AnyReader
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    wall_clock = 1.0e9  # [s] any wall-clock stamp of this century is beyond this
+    stamped = {}
+    with AnyReader([smoke_pipeline.out / "session"]) as reader:
+        seen: dict[str, int] = {}
+        for con, _, raw in reader.messages():
+            n = seen[con.topic] = seen.get(con.topic, 0) + 1
+            if n > 20 and n % 500:  # a sample of each 240 Hz stream, every rare message
+                continue
+            msg = reader.deserialize(raw, con.msgtype)
+            header = getattr(msg, "header", None)
+            if header is None:
+                continue
+            t = header.stamp.sec + header.stamp.nanosec * 1e-9
+            lo, hi = stamped.get(con.topic, (t, t))
+            stamped[con.topic] = (min(lo, t), max(hi, t))
+    assert {"/relation_instances", "/effect_categories", "/tactile/signal",
+            "/joint_states"} <= set(stamped), sorted(stamped)
+    wall = {topic: span for topic, span in stamped.items() if span[1] > wall_clock}
+    assert not wall, wall
