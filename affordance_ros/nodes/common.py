@@ -12,6 +12,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.logging import get_logger
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -48,6 +49,15 @@ def wait_for_acks(node, publishers, timeout: float = ACK_TIMEOUT) -> list[str]:
         if not pub.wait_for_all_acked(Duration(seconds=left)):
             missing.append(pub.topic_name)
     return missing
+
+
+def shutdown_logger(node):
+    """The node's logger while its context is up; afterwards (in close(), after Ctrl-C shut
+    the context down) a console-only logger of the same name, because the node logger would
+    try to publish to /rosout through a publisher that is gone."""
+    if node.context.ok():
+        return node.get_logger()
+    return get_logger(f"{node.get_logger().name}.shutdown")
 
 
 def stamp_to_sec(stamp: Time) -> float:

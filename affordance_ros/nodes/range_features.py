@@ -44,6 +44,7 @@ from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
     run_node,
+    shutdown_logger,
     stamp_to_sec,
     stream_qos,
 )
@@ -196,7 +197,7 @@ class RangeFeatures(Node):
         self.get_logger().info(f"camera pose from /camera/pose (frame {msg.header.frame_id})")
 
     def close(self) -> None:
-        self.get_logger().info(
+        shutdown_logger(self).info(
             f"published objects for {self.frames} camera frames; dropped "
             f"{self.sync.dropped} incomplete frames"
             + (f"; self-filter: {self.filtered} frames filtered, {self.unfiltered} without "

@@ -27,7 +27,7 @@ from affordance_ros.core.recording import (
 )
 from affordance_ros.core.recording.config import RecorderConfig
 from affordance_ros.nodes.bag_io import MessageTypeError, message_class, qos_from_rclpy, qos_request
-from affordance_ros.nodes.common import SetupError, declare_config, run_node
+from affordance_ros.nodes.common import SetupError, declare_config, run_node, shutdown_logger
 
 
 class SessionRecorder(Node):
@@ -147,7 +147,7 @@ class SessionRecorder(Node):
         try:
             metadata = w.close()
         except (OSError, BagError) as exc:
-            self.get_logger().error(f"cannot finish {w.path}: {exc}")
+            shutdown_logger(self).error(f"cannot finish {w.path}: {exc}")
             return
         elapsed = time.monotonic() - self.start_time
         lines = [f"recorded {metadata.message_count} messages ({w.bytes_written / 1e6:.1f} MB) "
@@ -160,7 +160,7 @@ class SessionRecorder(Node):
             lines.append(f"  never published: {', '.join(missing)}")
         if self.write_errors:
             lines.append(f"  {self.write_errors} messages could not be written")
-        self.get_logger().info("\n".join(lines))
+        shutdown_logger(self).info("\n".join(lines))
 
 
 def main(args=None) -> int:

@@ -25,6 +25,18 @@ from pathlib import Path
 
 from affordance_ros.tools.ros2run import resolve_executable
 
+# What a node must never print while it stops: a traceback, a log call after its context
+# was shut down, an asyncio task exception nobody retrieved.
+UNCLEAN_SHUTDOWN = ("Traceback (most recent call last)",
+                    "publisher's context is invalid",
+                    "was never retrieved")
+
+
+def unclean_shutdown_lines(output: str) -> list[str]:
+    """The lines of a node's output that show an unclean run or shutdown."""
+    return [line for line in output.splitlines()
+            if any(marker in line for marker in UNCLEAN_SHUTDOWN)]
+
 
 class NodeProcessError(RuntimeError):
     pass
@@ -139,9 +151,10 @@ class NodeProcess:
                     f"{self.name} exited on its own with code {self.returncode}:\n{out}")
             if killed:
                 raise NodeProcessError(f"{self.name} ignored SIGINT for {timeout}s:\n{out}")
-            if self.returncode != 0 or "Traceback (most recent call last)" in out:
+            if self.returncode != 0 or unclean_shutdown_lines(out):
                 raise NodeProcessError(
-                    f"{self.name} did not exit cleanly (code {self.returncode}):\n{out}")
+                    f"{self.name} did not exit cleanly (code {self.returncode}; "
+                    f"{unclean_shutdown_lines(out)[:3]}):\n{out}")
         return self.returncode
 
     def wait(self, timeout: float, check: bool = True) -> int:
@@ -155,9 +168,10 @@ class NodeProcess:
         self.returncode = self.proc.returncode
         out = self._final_output = self.output()
         self._stdout.close()
-        if check and (self.returncode != 0 or "Traceback (most recent call last)" in out):
+        if check and (self.returncode != 0 or unclean_shutdown_lines(out)):
             raise NodeProcessError(
-                f"{self.name} did not exit cleanly (code {self.returncode}):\n{out}")
+                f"{self.name} did not exit cleanly (code {self.returncode}; "
+                f"{unclean_shutdown_lines(out)[:3]}):\n{out}")
         return self.returncode
 
     def __enter__(self) -> NodeProcess:
