@@ -3,20 +3,29 @@ conversions, QoS profiles, and a standard main()."""
 
 from __future__ import annotations
 
+import array
 import dataclasses
 import signal
 import threading
 import time
+from collections.abc import Callable
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import config_from_dict, config_to_dict, setting_doc
 
 
 def stream_qos(depth: int = 100) -> QoSProfile:
@@ -92,15 +101,49 @@ class SetupError(RuntimeError):
     """A configuration the node cannot start with (already logged)."""
 
 
+def parameter_descriptor(description: str, default, rng=None,
+                         read_only: bool = True) -> ParameterDescriptor:
+    """What `ros2 param describe` shows: the description (with unit), a numeric range where
+    both bounds are known (one bound goes to additional_constraints), read-only or not."""
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    lo, hi = rng if rng is not None else (None, None)
+    numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+    if numeric and lo is not None and hi is not None:
+        if isinstance(default, int):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    elif lo is not None or hi is not None:
+        d.additional_constraints = " and ".join(
+            text for text in (f">= {lo:g}" if lo is not None else "",
+                              f"<= {hi:g}" if hi is not None else "") if text)
+    return d
+
+
+def declare_setting(node, name: str, default, description: str, *, lo=None, hi=None,
+                    read_only: bool = True):
+    """Declare one node-level parameter with its descriptor; returns its value."""
+    try:
+        value = node.declare_parameter(
+            name, list(default) if isinstance(default, tuple) else default,
+            parameter_descriptor(description, default, (lo, hi), read_only)).value
+    except (ParameterException, ValueError, TypeError) as exc:
+        node.get_logger().fatal(f"invalid parameter {name}: {exc}")
+        raise SetupError(f"{name}: {exc}") from None
+    return tuple(value) if isinstance(default, tuple) else value
+
+
 def declare_config(node, config_cls, prefix: str = ""):
     """Declare one ROS parameter per dataclass field (defaults from the dataclass; a nested
-    dataclass field `f` becomes the group `f.`) and return the config built from the
-    parameter values with core.common.config's rules, so YAML files, parameter overrides and
-    core defaults share names and checks. An empty tuple default is declared as a string
-    array (an empty list has no type)."""
+    dataclass field `f` becomes the group `f.`), each described by its `setting` metadata
+    (core.common.config: description, range, live or read-only), and return the config built
+    from the parameter values with core.common.config's rules, so YAML files, parameter
+    overrides and core defaults share names and checks. An empty tuple default is declared
+    as a string array (an empty list has no type)."""
     try:
         return config_from_dict(config_cls, _declare_fields(node, config_cls, prefix))
-    except ValueError as exc:
+    except (ParameterException, ValueError, TypeError) as exc:
         node.get_logger().fatal(f"invalid parameters: {exc}")
         raise SetupError(str(exc)) from None
 
@@ -117,13 +160,81 @@ def _declare_fields(node, config_cls, prefix: str) -> dict:
         name = prefix + f.name
         if dataclasses.is_dataclass(default):
             values[f.name] = _declare_fields(node, type(default), name + ".")
-        elif isinstance(default, tuple) and not default:
-            value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY).value
+            continue
+        doc = setting_doc(f)
+        descriptor = parameter_descriptor(doc["description"], default, doc["range"],
+                                          read_only=not doc["live"])
+        if isinstance(default, tuple) and not default:
+            value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
             values[f.name] = list(default if value is None else value)
         else:
             values[f.name] = node.declare_parameter(
-                name, list(default) if isinstance(default, tuple) else default).value
+                name, list(default) if isinstance(default, tuple) else default,
+                descriptor).value
     return values
+
+
+class LiveParameters:
+    """Run-time parameter changes (`ros2 param set`) for the parameters declared live.
+
+    A change is checked first, with the same rules as the YAML (the config dataclass rebuilt
+    with the new value, or a node parameter's own check), and refused with the reason if it
+    fails; accepted changes are then applied. rclpy itself refuses read-only parameters."""
+
+    def __init__(self, node):
+        self.node = node
+        self._targets: dict[str, tuple[_LiveTarget, str]] = {}
+        self._pending: dict[_LiveTarget, object] = {}
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._post_set)
+
+    def config(self, config, apply: Callable, prefix: str = "") -> None:
+        """The live fields of `config` (a declared config dataclass): `apply(new_config)`."""
+        target = _LiveTarget(config, apply)
+        for f in dataclasses.fields(config):
+            if setting_doc(f)["live"]:
+                self._targets[prefix + f.name] = (target, f.name)
+
+    def parameter(self, name: str, value, check: Callable, apply: Callable) -> None:
+        """A live node parameter: `check(value)` returns the value to use or raises
+        ValueError (the reason), `apply(value)` uses it."""
+        self._targets[name] = (_LiveTarget(value, apply, check), "")
+
+    def _on_set(self, params) -> SetParametersResult:
+        pending: dict[_LiveTarget, object] = {}
+        for prm in params:
+            hit = self._targets.get(prm.name)
+            if hit is None:
+                continue  # read-only: rclpy refused it already
+            target, key = hit
+            try:
+                pending[target] = target.candidate(pending.get(target, target.current), key,
+                                                   prm.value)
+            except (ValueError, TypeError) as exc:
+                return SetParametersResult(successful=False, reason=f"{prm.name}: {exc}")
+        self._pending = pending
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, params) -> None:
+        pending, self._pending = self._pending, {}
+        for target, value in pending.items():
+            target.current = value
+            target.apply(value)
+        if pending:
+            self.node.get_logger().info(
+                "parameters changed: " + ", ".join(f"{p.name}={p.value!r}" for p in params))
+
+
+class _LiveTarget:
+    def __init__(self, current, apply, check=None):
+        self.current, self.apply, self.check = current, apply, check
+
+    def candidate(self, base, key: str, value):
+        if self.check is not None:
+            return self.check(value)
+        data = config_to_dict(base)
+        data[key] = list(value) if isinstance(value, (tuple, array.array)) else value
+        return config_from_dict(type(base), data)
 
 
 def _shut_down_within(seconds: float) -> bool:

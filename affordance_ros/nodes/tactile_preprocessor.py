@@ -11,7 +11,9 @@ from std_srvs.srv import Trigger
 from affordance_interfaces.msg import TactileContacts, TouchSignal, TouchState
 from affordance_ros.core.perception.tactile import TactileConfig, TactileInputError, TouchPerception
 from affordance_ros.nodes.common import (
+    LiveParameters,
     declare_config,
+    declare_setting,
     run_node,
     sec_to_stamp,
     stamp_to_sec,
@@ -23,8 +25,12 @@ class TactilePreprocessor(Node):
     def __init__(self):
         super().__init__("tactile_preprocessor")
         config = declare_config(self, TactileConfig)
-        depth = self.declare_parameter("qos_depth", 1000).value
+        depth = declare_setting(self, "qos_depth", 1000, "keep-last depth of the reliable "
+                                "/tactile/signal and /tactile/touch_state writers (and the "
+                                "/tactile/contacts reader)", lo=1, hi=100000)
         self.perception = TouchPerception(config)
+        self.live = LiveParameters(self)
+        self.live.config(config, self.perception.reconfigure)
         self.rejected = 0
         qos = stream_qos(depth)
         self.signal_pub = self.create_publisher(TouchSignal, "/tactile/signal", qos)

@@ -294,3 +294,38 @@ class GraphProbe:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class ParameterClient:
+    """A node's parameter services (rcl_interfaces), as `ros2 param` uses them."""
+
+    def __init__(self, probe: GraphProbe, node: str):
+        from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters
+
+        self.probe = probe
+        self._list = probe.node.create_client(ListParameters, f"{node}/list_parameters")
+        self._describe = probe.node.create_client(DescribeParameters,
+                                                  f"{node}/describe_parameters")
+        self._set = probe.node.create_client(SetParameters, f"{node}/set_parameters")
+
+    def names(self) -> list[str]:
+        from rcl_interfaces.srv import ListParameters
+
+        return list(self.probe.call(self._list, ListParameters.Request(), attempts=3)
+                    .result.names)
+
+    def describe(self, names: list[str]) -> dict:
+        from rcl_interfaces.srv import DescribeParameters
+
+        res = self.probe.call(self._describe, DescribeParameters.Request(names=names),
+                              attempts=3)
+        return {d.name: d for d in res.descriptors}
+
+    def set(self, name: str, value):
+        """SetParametersResult of setting one parameter (not idempotent: asked once)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.probe.call(self._set, req, timeout=10.0).results[0]
+

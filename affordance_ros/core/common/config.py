@@ -23,6 +23,25 @@ import numpy as np
 import yaml
 
 
+def setting(default, description: str, *, lo: float | None = None,
+            hi: float | None = None, live: bool = False):
+    """A config field with its documentation: what it is (with its unit), its bounds (shown
+    to ROS users as the parameter's range; the dataclass's own checks still decide), and
+    whether a running node applies a change (`live`) or the setting is fixed at start."""
+    if isinstance(default, (list, dict, set)):
+        raise TypeError("setting defaults must be immutable (use a tuple)")
+    return dataclasses.field(default=default, metadata={
+        "description": description, "range": None if lo is None and hi is None else (lo, hi),
+        "live": live})
+
+
+def setting_doc(f: dataclasses.Field) -> dict:
+    """{description, range (lo, hi) or None, live} of a dataclass field (empty description
+    and fixed when the field was not declared with `setting`)."""
+    return {"description": f.metadata.get("description", ""),
+            "range": f.metadata.get("range"), "live": bool(f.metadata.get("live", False))}
+
+
 def config_from_dict(cls, data: dict[str, Any] | None, where: str = ""):
     """`cls(**data)` with every value converted to its field's type; ValueError names the
     first bad key (`where` prefixes nested keys)."""

@@ -24,7 +24,7 @@ from enum import IntEnum
 import numpy as np
 
 from affordance_ros.core.cell.hand import NUM_TACTILE_ZONES, PALM_ZONE
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import config_from_dict, setting
 
 
 class TouchState(IntEnum):
@@ -42,13 +42,18 @@ class TactileInputError(ValueError):
 
 @dataclass(frozen=True)
 class TactileConfig:
-    window_size: int = 50  # N of the Gaussian window, in samples
-    sigma: float = 0.5
-    normalize_window: bool = True
-    threshold: float = 0.02  # on convolved
-    onf_duration: float = 0.15  # [s] an active segment shorter than this is ONF
-    num_zones: int = NUM_TACTILE_ZONES
-    palm_zone: str = PALM_ZONE
+    window_size: int = setting(50, "N of the Gaussian window G(N, sigma) [samples]; its first "
+                               "half weights the newest samples", lo=2, hi=10000, live=True)
+    sigma: float = setting(0.5, "sigma of the Gaussian window (in units of N)", lo=0.0,
+                           live=True)
+    normalize_window: bool = setting(True, "window weights sum to 1 (convolved stays in raw's "
+                                     "units, [0, 1])", live=True)
+    threshold: float = setting(0.02, "binary touch = convolved > threshold", lo=0.0, hi=1.0,
+                               live=True)
+    onf_duration: float = setting(0.15, "[s] an active segment shorter than this is ONF "
+                                  "(touched briefly)", lo=0.0, live=True)
+    num_zones: int = setting(NUM_TACTILE_ZONES, "tactile zones per contact sample", lo=1)
+    palm_zone: str = setting(PALM_ZONE, "zone whose contact drives the palmar grasp reflex")
 
     def __post_init__(self):
         if self.window_size < 2:
@@ -169,6 +174,18 @@ class TouchPerception:
         self._checked_names: tuple | None = None  # zone names validated last (see validate)
         self._checked_palm_index = self.config.num_zones - 1
         self.reset()
+
+    def reconfigure(self, config: TactileConfig) -> None:
+        """Use `config` from the next sample on. A new window (size, sigma, normalisation)
+        restarts the filter; a new threshold or ONF duration keeps the touch history."""
+        window = (config.window_size, config.sigma, config.normalize_window)
+        old = (self.config.window_size, self.config.sigma, self.config.normalize_window)
+        if config.num_zones != self.config.num_zones or config.palm_zone != self.config.palm_zone:
+            raise ValueError("num_zones and palm_zone are fixed while running")
+        self.config = config
+        if window != old:
+            self.kernel = half_gaussian_window(*window)
+            self.reset()
 
     def reset(self) -> None:
         self._history = np.zeros(self.kernel.size)  # newest raw first
