@@ -82,6 +82,13 @@ def intrinsics_to_camera_info(intr, stamp, frame_id: str):
     return msg
 
 
+def set_pose(pose, position, orientation) -> None:
+    """Fill a geometry_msgs/Pose from a position (3,) and a quaternion xyzw (4,)."""
+    pose.position.x, pose.position.y, pose.position.z = map(float, position)
+    (pose.orientation.x, pose.orientation.y, pose.orientation.z,
+     pose.orientation.w) = map(float, orientation)
+
+
 def camera_info_intrinsics(msg) -> tuple[float, float, float, float, int, int]:
     """sensor_msgs/CameraInfo -> (fx, fy, cx, cy, width, height), checked."""
     k = list(msg.k)

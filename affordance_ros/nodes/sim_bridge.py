@@ -23,11 +23,10 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -37,14 +36,9 @@ from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
 from affordance_ros.core.common.pacing import Pacer
 from affordance_ros.core.sim import SimCell, SimCellConfig
 from affordance_ros.core.sim.lockstep import StreamSchedule
-from affordance_ros.nodes.common import (
-    latched_qos,
-    run_node,
-    sec_to_stamp,
-    stamp_to_sec,
-    stream_qos,
-)
-from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camera_info
+from affordance_ros.nodes.common import run_node, sec_to_stamp, stamp_to_sec, stream_qos
+from affordance_ros.nodes.conversions import set_pose
+from affordance_ros.nodes.driver_topics import create_driver_topics
 
 
 class SimBridge(Node):
@@ -72,20 +66,9 @@ class SimBridge(Node):
         self.schedule = StreamSchedule(rates, start_time=self.cell.time)
         self.pacer = Pacer(self.real_time_factor, start=self.cell.time)
 
-        qos = stream_qos(depth)
         # 240 Hz: a keep-last 10 writer drops ticks a reader (a recorder) is 40 ms late for
-        self.clock_pub = self.create_publisher(Clock, "/clock", qos)
-        self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
-        self.tactile_pub = self.create_publisher(TactileContacts, "/tactile/contacts", qos)
-        cam_qos = stream_qos(10)
-        self.depth_pub = self.create_publisher(Image, "/camera/depth/image", cam_qos)
-        self.conf_pub = self.create_publisher(Image, "/camera/confidence", cam_qos)
-        self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", cam_qos)
-        self.pose_pub = self.create_publisher(PoseStamped, "/camera/pose", latched_qos())
-        self.create_subscription(JointTrajectory, "/arm_controller/joint_trajectory",
-                                 self.on_trajectory, stream_qos(10))
-        self.create_subscription(Float64MultiArray, "/hand_controller/commands",
-                                 self.on_hand_command, qos)
+        self.clock_pub = self.create_publisher(Clock, "/clock", stream_qos(depth))
+        self.pubs = create_driver_topics(self, depth, self.on_trajectory, self.on_hand_command)
         self.create_service(Trigger, "~/reset", self.on_reset)
         # Pause: no stepping, no streams (sim time stands still, so every use_sim_time node
         # idles too) - e.g. while batch-mode workers need the CPU.
@@ -145,7 +128,7 @@ class SimBridge(Node):
                          velocity=float_array(js.velocities), effort=float_array(js.efforts))
         msg.header.stamp = sec_to_stamp(t)
         msg.header.frame_id = "base_link"
-        self.joint_pub.publish(msg)
+        self.pubs.joint_states.publish(msg)
 
     def publish_tactile(self, t: float) -> None:
         reading = self.cell.tactile()
@@ -153,32 +136,21 @@ class SimBridge(Node):
                               force=float_array(reading.force))
         msg.header.stamp = sec_to_stamp(t)
         msg.header.frame_id = "palm"
-        self.tactile_pub.publish(msg)
+        self.pubs.tactile.publish(msg)
 
     def publish_camera(self, t: float) -> None:
         # Rendering costs ~130 physics steps: skip it when nobody listens.
-        if not self.render_without_subscribers and (
-                self.depth_pub.get_subscription_count() + self.conf_pub.get_subscription_count()
-                + self.info_pub.get_subscription_count()) == 0:
+        if not self.render_without_subscribers and not self.pubs.camera_listened():
             return
         image = self.cell.render_camera(noise=self.camera_noise)
-        stamp = sec_to_stamp(t)
-        frame = image.frame_id
-        # 32FC1 little-endian; depth per REP 118 (metres, NaN = no return)
-        self.depth_pub.publish(array_to_image(image.depth, stamp, frame))
-        self.conf_pub.publish(array_to_image(image.confidence, stamp, frame))
-        self.info_pub.publish(intrinsics_to_camera_info(image.intrinsics, stamp, frame))
+        self.pubs.publish_camera(image.depth, image.confidence, image.intrinsics,
+                                 sec_to_stamp(t), image.frame_id)
         self.frames += 1
 
     def _publish_camera_pose(self) -> None:
         position, orientation = self.cell.camera_pose()
-        msg = PoseStamped()
-        msg.header.stamp = sec_to_stamp(self.cell.time)
-        msg.header.frame_id = self.world_frame
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, position)
-        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-         msg.pose.orientation.w) = map(float, orientation)
-        self.pose_pub.publish(msg)
+        self.pubs.publish_camera_pose(position, orientation, sec_to_stamp(self.cell.time),
+                                      self.world_frame)
 
     # ------------------------------------------------------------------ commands
     def on_trajectory(self, msg: JointTrajectory) -> None:
@@ -290,9 +262,7 @@ def float_array(values: np.ndarray) -> array.array:
 def object_state_msg(state) -> ObjectState:
     msg = ObjectState(id=int(state.id), shape=state.shape,
                       dimensions=[float(d) for d in state.dimensions], status=state.status)
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, state.position)
-    (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-     msg.pose.orientation.w) = map(float, state.orientation)
+    set_pose(msg.pose, state.position, state.orientation)
     (msg.linear_velocity.x, msg.linear_velocity.y,
      msg.linear_velocity.z) = map(float, state.linear_velocity)
     return msg

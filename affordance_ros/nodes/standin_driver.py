@@ -21,9 +21,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -39,14 +38,9 @@ from affordance_ros.core.drivers.standin import (
     parse_urdf_limits,
     zone_names,
 )
-from affordance_ros.nodes.common import (
-    declare_config,
-    latched_qos,
-    run_node,
-    stamp_to_sec,
-    stream_qos,
-)
-from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camera_info
+from affordance_ros.nodes.common import declare_config, run_node, stamp_to_sec
+from affordance_ros.nodes.conversions import set_pose
+from affordance_ros.nodes.driver_topics import create_driver_topics
 
 
 def default_urdf() -> Path | None:
@@ -87,18 +81,7 @@ class StandinDriver(Node):
         self._names = list(self.robot.names)
         self.refused = 0
 
-        qos = stream_qos(depth)
-        self.joint_pub = self.create_publisher(JointState, "/joint_states", qos)
-        self.tactile_pub = self.create_publisher(TactileContacts, "/tactile/contacts", qos)
-        cam_qos = stream_qos(10)
-        self.depth_pub = self.create_publisher(Image, "/camera/depth/image", cam_qos)
-        self.conf_pub = self.create_publisher(Image, "/camera/confidence", cam_qos)
-        self.info_pub = self.create_publisher(CameraInfo, "/camera/camera_info", cam_qos)
-        self.pose_pub = self.create_publisher(PoseStamped, "/camera/pose", latched_qos())
-        self.create_subscription(JointTrajectory, "/arm_controller/joint_trajectory",
-                                 self.on_trajectory, stream_qos(10))
-        self.create_subscription(Float64MultiArray, "/hand_controller/commands",
-                                 self.on_hand_command, qos)
+        self.pubs = create_driver_topics(self, depth, self.on_trajectory, self.on_hand_command)
         self.create_service(SpawnObject, "~/place_object", self.on_place)
         self.create_service(Trigger, "~/clear_objects", self.on_clear)
         publish = {"joint_states": self.publish_joint_states, "tactile": self.publish_tactile,
@@ -126,36 +109,25 @@ class StandinDriver(Node):
         msg.velocity = self.robot.velocities.tolist()
         msg.effort = [0.0] * len(self._names)
         msg.header.frame_id = "base_link"
-        self.joint_pub.publish(msg)
+        self.pubs.joint_states.publish(msg)
 
     def publish_tactile(self) -> None:
         n = len(self._zones)
         msg = TactileContacts(zone_names=self._zones, contact=[False] * n, force=[0.0] * n)
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = "palm"
-        self.tactile_pub.publish(msg)
+        self.pubs.tactile.publish(msg)
 
     def publish_camera(self) -> None:
-        if not self.render_without_subscribers and (
-                self.depth_pub.get_subscription_count() + self.conf_pub.get_subscription_count()
-                + self.info_pub.get_subscription_count()) == 0:
+        if not self.render_without_subscribers and not self.pubs.camera_listened():
             return
         depth, confidence = self.camera.render(self.scene.objects, noise=self.camera_noise)
-        stamp = self.get_clock().now().to_msg()
-        self.depth_pub.publish(array_to_image(depth, stamp, CAMERA_FRAME))
-        self.conf_pub.publish(array_to_image(confidence, stamp, CAMERA_FRAME))
-        self.info_pub.publish(intrinsics_to_camera_info(self.camera.intrinsics, stamp,
-                                                        CAMERA_FRAME))
+        self.pubs.publish_camera(depth, confidence, self.camera.intrinsics,
+                                 self.get_clock().now().to_msg(), CAMERA_FRAME)
 
     def publish_camera_pose(self) -> None:
-        msg = PoseStamped()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.world_frame
-        pos, q = self.camera.position, self.camera.orientation
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = map(float, pos)
-        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-         msg.pose.orientation.w) = map(float, q)
-        self.pose_pub.publish(msg)
+        self.pubs.publish_camera_pose(self.camera.position, self.camera.orientation,
+                                      self.get_clock().now().to_msg(), self.world_frame)
 
     # ------------------------------------------------------------------ commands
     def on_trajectory(self, msg: JointTrajectory) -> None:
@@ -199,10 +171,7 @@ class StandinDriver(Node):
             return response
         state = ObjectState(id=obj.id, shape=obj.shape, dimensions=list(obj.dimensions),
                             status=ObjectState.STATUS_ON_TABLE)
-        state.pose.position.x, state.pose.position.y, state.pose.position.z = map(
-            float, obj.position)
-        (state.pose.orientation.x, state.pose.orientation.y, state.pose.orientation.z,
-         state.pose.orientation.w) = map(float, obj.orientation)
+        set_pose(state.pose, obj.position, obj.orientation)
         response.success, response.object = True, state
         response.message = (f"placed {obj.shape} {np.round(obj.dimensions, 3).tolist()} m at "
                             f"{np.round(obj.position, 3).tolist()}")
