@@ -26,6 +26,7 @@ import pybullet as p
 from affordance_ros.core.cell.config import SimCellConfig
 from affordance_ros.core.cell.geometry import quaternion_angle, rotation_error
 from affordance_ros.core.cell.hand import ARM_JOINT_NAMES, PALM_FRAME
+from affordance_ros.core.cell.pybullet_client import PyBulletClientOwner
 from affordance_ros.core.cell.urdf import cell_urdf
 
 __all__ = ["ArmKinematics", "IKResult"]
@@ -62,7 +63,7 @@ class IKResult:
                 and self.orientation_error <= orientation_tolerance)
 
 
-class ArmKinematics:
+class ArmKinematics(PyBulletClientOwner):
     """Kinematic model of the 7 arm joints up to a tip frame (default `palm_center`).
 
     Args:
@@ -91,9 +92,7 @@ class ArmKinematics:
             path = Path(urdf)
             if not path.is_file():
                 raise FileNotFoundError(f"URDF not found: {path}")
-        self.client = p.connect(p.DIRECT)
-        self._closed = False
-        c = self.client
+        c = self._connect()
         self.robot = p.loadURDF(str(path), useFixedBase=True, physicsClientId=c)
         if self._tmpdir is not None:
             shutil.rmtree(self._tmpdir, ignore_errors=True)
@@ -149,26 +148,6 @@ class ArmKinematics:
         config = config or SimCellConfig()
         kwargs.setdefault("rest_pose", config.arm.rest_pose)
         return cls(cell_urdf(config), **kwargs)
-
-    # ------------------------------------------------------------------ lifecycle
-    def close(self) -> None:
-        if getattr(self, "_closed", True):
-            return
-        self._closed = True
-        if p.isConnected(self.client):
-            p.disconnect(self.client)
-
-    def __enter__(self) -> ArmKinematics:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # interpreter shutdown
-            pass
 
     # ------------------------------------------------------------------ queries
     @property

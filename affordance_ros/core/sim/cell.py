@@ -34,6 +34,7 @@ from affordance_ros.core.cell.hand import (
     hand_vector,
 )
 from affordance_ros.core.cell.kinematics import ArmKinematics
+from affordance_ros.core.cell.pybullet_client import PyBulletClientOwner
 from affordance_ros.core.cell.urdf import cell_urdf, table_urdf
 from affordance_ros.core.sim import objects as obj
 from affordance_ros.core.sim.camera import RangeCamera, RangeImage
@@ -72,7 +73,7 @@ class _ObjectRecord:
     mass: float
 
 
-class SimCell:
+class SimCell(PyBulletClientOwner):
     """PyBullet world of the paper's cell. See module docstring for frames and time.
 
     Args:
@@ -97,8 +98,7 @@ class SimCell:
         cell_path.write_text(cell_urdf(cfg))
         table_path.write_text(table_urdf(cfg))
 
-        self.client = p.connect(p.DIRECT)
-        self._closed = False
+        self._connect()
 
         self.kinematics = ArmKinematics(cell_path, ARM_JOINT_NAMES, PALM_FRAME,
                                         rest_pose=cfg.arm.rest_pose,
@@ -175,30 +175,11 @@ class SimCell:
         self.reset()
 
     # ------------------------------------------------------------------ lifecycle
-    def close(self) -> None:
-        """Disconnect both PyBullet clients and delete the generated URDFs."""
-        # Once: PyBullet reuses client ids, so a second close (e.g. from __del__) could
-        # otherwise disconnect another cell's client.
-        if getattr(self, "_closed", True):
-            return
-        self._closed = True
-        if p.isConnected(self.client):
-            p.disconnect(self.client)
+    def _release(self) -> None:
+        """After the cell's client: the kinematics' client and the generated URDFs."""
         if hasattr(self, "kinematics"):
             self.kinematics.close()
         shutil.rmtree(self._tmpdir, ignore_errors=True)
-
-    def __enter__(self) -> SimCell:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # interpreter shutdown
-            pass
 
     def reset(self) -> None:
         """Arm to the rest pose, hand open (both teleported and held there), objects removed,
