@@ -30,6 +30,7 @@ from affordance_ros.core.cell.hand import (
     JOINT_NAMES,
     TACTILE_ZONES,
 )
+from affordance_ros.core.common.arrays import finite_vector
 
 SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere")
 _N_DIMS = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -323,18 +324,6 @@ class SyntheticRangeCamera:
 
 
 # ---------------------------------------------------------------------------- robot
-def _vector(values, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: not a list of numbers") from None
-    if arr.size != n:
-        raise ValueError(f"{what}: expected {n} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what}: contains NaN or inf")
-    return arr
-
-
 @dataclass
 class _Trajectory:
     index: np.ndarray  # joint slots it drives
@@ -379,7 +368,7 @@ class KinematicRobot:
         self._slot = {n: i for i, n in enumerate(self.names)}
         self._hand = np.array([self._slot[n] for n in HAND_JOINT_NAMES])
         self.positions = np.zeros(len(self.names))
-        self.positions[[self._slot[n] for n in ARM_JOINT_NAMES]] = _vector(
+        self.positions[[self._slot[n] for n in ARM_JOINT_NAMES]] = finite_vector(
             self.config.rest_pose, len(ARM_JOINT_NAMES), "rest_pose")
         self.velocities = np.zeros(len(self.names))
         self.hand_goal = self.positions[self._hand].copy()
@@ -425,13 +414,13 @@ class KinematicRobot:
                 raise ValueError(f"point {i}: time_from_start {tp} s must be finite, >= 0 and "
                                  "after the previous point")
             prev = tp
-            q = _vector(p["positions"], len(idx), f"point {i} positions")
+            q = finite_vector(p["positions"], len(idx), f"point {i} positions")
             self._check_limits(names, q, f"point {i}")
             if tp == 0.0:  # a first point at 0 replaces the current state
                 times, pos, vel = [], [], []
             times.append(tp)
             pos.append(q)
-            vel.append(_vector(p["velocities"], len(idx), f"point {i} velocities")
+            vel.append(finite_vector(p["velocities"], len(idx), f"point {i} velocities")
                        if all(has_vel) else np.zeros(len(idx)))
         start = max(float(start_time), now)
         self.trajectory = _Trajectory(idx, start, np.asarray(times), np.asarray(pos),
@@ -440,7 +429,7 @@ class KinematicRobot:
 
     def set_hand_targets(self, values: Sequence[float]) -> None:
         """16 targets [rad] in HAND_JOINT_NAMES order; reached at hand_max_velocity."""
-        q = _vector(values, len(HAND_JOINT_NAMES), "hand command")
+        q = finite_vector(values, len(HAND_JOINT_NAMES), "hand command")
         self._check_limits(HAND_JOINT_NAMES, q, "hand command")
         self.hand_goal = q
 
@@ -513,7 +502,7 @@ class ObjectTable:
                                           _N_DIMS[shape])
         dims = check_object(shape, dimensions)
         if orientation is not None:
-            q = _vector(orientation, 4, "orientation")
+            q = finite_vector(orientation, 4, "orientation")
         elif random_orientation:
             yaw = self.rng.uniform(-math.pi, math.pi)
             r = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0],
@@ -528,11 +517,11 @@ class ObjectTable:
         q = q / np.linalg.norm(q)
         xy = cfg.object_spot if position is None else position
         if len(xy) == 2:
-            x, y = _vector(xy, 2, "position")
+            x, y = finite_vector(xy, 2, "position")
             pos = np.array([x, y, cfg.table_height + half_height(shape, dims,
                                                                  quaternion_to_matrix(q))])
         else:
-            pos = _vector(position, 3, "position")
+            pos = finite_vector(position, 3, "position")
         obj = PlacedObject(self._next_id, shape, dims, pos, q)
         self._next_id += 1
         if clear_existing:

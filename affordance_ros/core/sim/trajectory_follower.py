@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from affordance_ros.core.common.arrays import finite_vector
+
 
 @dataclass(frozen=True)
 class TrajectoryPoint:
@@ -36,18 +38,6 @@ def _as_point(p) -> TrajectoryPoint:
     if isinstance(p, Sequence) and len(p) in (2, 3):
         return TrajectoryPoint(*p)
     raise ValueError(f"cannot interpret trajectory point {p!r}")
-
-
-def _finite_vector(values, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: not a list of numbers") from None
-    if arr.size != n:
-        raise ValueError(f"{what}: expected {n} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what}: contains NaN or inf")
-    return arr
 
 
 class TrajectoryFollower:
@@ -89,7 +79,7 @@ class TrajectoryFollower:
         n = len(names)
         self.joint_names: tuple[str, ...] = tuple(names)
         self.start_time = float(start_time)
-        q0 = _finite_vector(current_positions, n, "current positions")
+        q0 = finite_vector(current_positions, n, "current positions")
 
         times, pos, vel = [], [], []
         has_vel = [p.velocities is not None and len(p.velocities) > 0 for p in pts]
@@ -106,7 +96,7 @@ class TrajectoryFollower:
                     f"point {i}: time_from_start {t} s is not after the previous point ({prev} s)"
                 )
             prev = t
-            q = _finite_vector(p.positions, n, f"point {i} positions")
+            q = finite_vector(p.positions, n, f"point {i} positions")
             if limits is not None:
                 for name, value in zip(names, q):
                     if name in limits:
@@ -117,12 +107,12 @@ class TrajectoryFollower:
                             )
             times.append(t)
             pos.append(q)
-            vel.append(_finite_vector(p.velocities, n, f"point {i} velocities")
+            vel.append(finite_vector(p.velocities, n, f"point {i} velocities")
                        if self.cubic else np.zeros(n))
 
         if times[0] > 0.0:  # start segment from the current state
             v0 = (np.zeros(n) if current_velocities is None or not self.cubic
-                  else _finite_vector(current_velocities, n, "current velocities"))
+                  else finite_vector(current_velocities, n, "current velocities"))
             times.insert(0, 0.0)
             pos.insert(0, q0)
             vel.insert(0, v0)
