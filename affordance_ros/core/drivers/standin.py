@@ -12,8 +12,9 @@ swapped out.
   cylinders, spheres that never move). Depth is z along the optical axis (REP 118, NaN = no
   return); confidence falls with incidence angle and at depth edges, like the sim's.
 
-The camera numbers are computed here the way `core/sim/camera.py` computes them (importing it
-would load PyBullet through `core.sim`); test/core/test_standin.py checks that they agree.
+The camera's intrinsics are the sim camera's (`core/cell/intrinsics.py`); its mount is computed
+here the way `core/sim/camera.py` computes it (importing that would load PyBullet through
+`core.sim`); test/core/test_standin.py checks that they agree.
 """
 
 from __future__ import annotations
@@ -30,10 +31,10 @@ from affordance_ros.core.cell.hand import (
     JOINT_NAMES,
     TACTILE_ZONES,
 )
+from affordance_ros.core.cell.intrinsics import CameraIntrinsics
+from affordance_ros.core.cell.shapes import DIMENSION_COUNTS, SHAPES, check_shape_dimensions
 from affordance_ros.core.common.arrays import finite_vector
 
-SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere")
-_N_DIMS = {"box": 3, "cylinder": 2, "sphere": 1}
 CAMERA_FRAME = "camera_optical_frame"
 
 
@@ -115,25 +116,9 @@ def look_at_optical(position, target) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics [px]; attribute names as range_features and CameraInfo expect."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-
-def camera_intrinsics(cfg: StandinConfig) -> Intrinsics:
-    """fx = fy from 0.23 deg/pixel across the width; principal point where the sim's renderer
-    puts it, (W/2, H/2 - 1), so images from both line up pixel for pixel."""
-    f = (cfg.camera_width / 2.0) / math.tan(math.radians(cfg.camera_width * cfg.deg_per_pixel)
-                                            / 2.0)
-    return Intrinsics(cfg.camera_width, cfg.camera_height, f, f, cfg.camera_width / 2.0,
-                      cfg.camera_height / 2.0 - 1.0)
+def camera_intrinsics(cfg: StandinConfig) -> CameraIntrinsics:
+    return CameraIntrinsics.from_pixel_angle(cfg.camera_width, cfg.camera_height,
+                                             cfg.deg_per_pixel)
 
 
 def camera_pose(cfg: StandinConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -152,17 +137,6 @@ class PlacedObject:
     dimensions: tuple[float, ...]  # box (x, y, z); cylinder (diameter, height); sphere (d,)
     position: np.ndarray  # (3,) centre [m]
     orientation: np.ndarray  # (4,) xyzw
-
-
-def check_object(shape: str, dimensions) -> tuple[float, ...]:
-    if shape not in SHAPES:
-        raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
-    dims = tuple(float(d) for d in np.asarray(dimensions, dtype=float).reshape(-1))
-    if len(dims) != _N_DIMS[shape]:
-        raise ValueError(f"{shape} needs {_N_DIMS[shape]} dimension(s), got {len(dims)}")
-    if not all(math.isfinite(d) and 0 < d <= 2.0 for d in dims):
-        raise ValueError(f"{shape} dimensions must be finite, > 0 and <= 2 m, got {dims}")
-    return dims
 
 
 def half_height(shape: str, dims, rotation: np.ndarray) -> float:
@@ -251,9 +225,7 @@ class SyntheticRangeCamera:
         self.intrinsics = k = camera_intrinsics(cfg)
         self.position, self.orientation = camera_pose(cfg)
         self.rotation = quaternion_to_matrix(self.orientation)  # world <- optical
-        u = (np.arange(k.width) - k.cx) / k.fx
-        v = (np.arange(k.height) - k.cy) / k.fy
-        xn, yn = np.meshgrid(u, v)
+        xn, yn = k.ray_grid()
         rays_optical = np.stack([xn, yn, np.ones_like(xn)], axis=-1).reshape(-1, 3)
         # z component 1 in the optical frame: the ray parameter t is the z-depth itself
         self.rays = rays_optical @ self.rotation.T
@@ -499,8 +471,8 @@ class ObjectTable:
             raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
         if dimensions is None or len(dimensions) == 0:
             dimensions = self.rng.uniform(cfg.object_size_min, cfg.object_size_max,
-                                          _N_DIMS[shape])
-        dims = check_object(shape, dimensions)
+                                          DIMENSION_COUNTS[shape])
+        dims = check_shape_dimensions(shape, dimensions, max_size=2.0)
         if orientation is not None:
             q = finite_vector(orientation, 4, "orientation")
         elif random_orientation:

@@ -21,46 +21,7 @@ from affordance_ros.core.cell.geometry import (
     matrix_to_quaternion,
     quaternion_to_matrix,
 )
-
-
-@dataclass(frozen=True)
-class CameraIntrinsics:
-    """Pinhole intrinsics in pixels (square pixels: fx == fy)."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    @classmethod
-    def from_config(cls, cfg: CameraConfig) -> CameraIntrinsics:
-        hfov = math.radians(cfg.width * cfg.deg_per_pixel)
-        f = (cfg.width / 2.0) / math.tan(hfov / 2.0)
-        return cls(cfg.width, cfg.height, f, f, cfg.width / 2.0, cfg.height / 2.0 - 1.0)
-
-    @property
-    def hfov(self) -> float:
-        """Horizontal field of view [rad]."""
-        return 2.0 * math.atan((self.width / 2.0) / self.fx)
-
-    @property
-    def vfov(self) -> float:
-        """Vertical field of view [rad] (33.6 deg: slightly above 144 * 0.23 = 33.1 deg
-        because fx = fy and 0.23 deg/px is exact horizontally)."""
-        return 2.0 * math.atan((self.height / 2.0) / self.fy)
-
-    @property
-    def k(self) -> np.ndarray:
-        """3x3 camera matrix K."""
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
-
-    def ray_grid(self) -> tuple[np.ndarray, np.ndarray]:
-        """Normalised image coordinates ((u - cx) / fx, (v - cy) / fy), each (H, W)."""
-        u = (np.arange(self.width) - self.cx) / self.fx
-        v = (np.arange(self.height) - self.cy) / self.fy
-        return np.meshgrid(u, v)
+from affordance_ros.core.cell.intrinsics import CameraIntrinsics
 
 
 @dataclass

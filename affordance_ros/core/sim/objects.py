@@ -1,7 +1,6 @@
 """Phase II objects: boxes, cylinders and spheres of random size (8-40 cm) on the table.
 
-Dimensions convention (same as affordance_interfaces/ObjectState): box (x, y, z) edge lengths;
-cylinder (diameter, height), axis = body z; sphere (diameter,). All in metres.
+Shapes and the dimensions convention: core.cell.shapes (shared with the stand-in driver).
 """
 
 from __future__ import annotations
@@ -18,24 +17,16 @@ from affordance_ros.core.cell.geometry import (
     rot_x,
     rot_z,
 )
+from affordance_ros.core.cell.shapes import (  # noqa: F401 (core.sim.cell calls obj.check_...)
+    DIMENSION_COUNTS,
+    SHAPES,
+    check_shape_dimensions,
+)
 
-SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere")
 STATUSES: tuple[str, ...] = ("on_table", "fallen", "in_hand", "moving")
-_N_DIMS = {"box": 3, "cylinder": 2, "sphere": 1}
+_N_DIMS = DIMENSION_COUNTS  # the name core.phase2.exploration reads
 _COLORS = {"box": (0.85, 0.35, 0.2, 1.0), "cylinder": (0.2, 0.7, 0.3, 1.0),
            "sphere": (0.9, 0.8, 0.2, 1.0)}
-
-
-def check_shape_dimensions(shape: str, dimensions) -> tuple[float, ...]:
-    """Validate a shape name and its dimensions; returns the dimensions as a float tuple."""
-    if shape not in SHAPES:
-        raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
-    dims = tuple(float(d) for d in np.asarray(dimensions, dtype=float).reshape(-1))
-    if len(dims) != _N_DIMS[shape]:
-        raise ValueError(f"{shape} needs {_N_DIMS[shape]} dimension(s), got {len(dims)}")
-    if not all(math.isfinite(d) and d > 0 for d in dims):
-        raise ValueError(f"{shape} dimensions must be finite and > 0, got {dims}")
-    return dims
 
 
 def volume(shape: str, dims) -> float:
@@ -70,7 +61,7 @@ def sample_shape(rng: np.random.Generator, cfg: ObjectConfig) -> str:
 
 def sample_dimensions(rng: np.random.Generator, shape: str, cfg: ObjectConfig) -> tuple:
     """Each dimension uniform in [size_min, size_max]."""
-    return tuple(float(v) for v in rng.uniform(cfg.size_min, cfg.size_max, _N_DIMS[shape]))
+    return tuple(float(v) for v in rng.uniform(cfg.size_min, cfg.size_max, DIMENSION_COUNTS[shape]))
 
 
 def sample_orientation(rng: np.random.Generator, shape: str, cfg: ObjectConfig) -> np.ndarray:
