@@ -47,6 +47,19 @@ class DriverPublishers:
         self.camera_pose.publish(msg)
 
 
+class CommandRefusals:
+    """Counts and logs the arm and hand commands a driver refused (malformed or out of limits):
+    the driver keeps running and keeps its last command."""
+
+    def __init__(self, logger):
+        self.count = 0
+        self._logger = logger
+
+    def __call__(self, topic: str, exc: Exception) -> None:
+        self.count += 1
+        self._logger.error(f"refused command #{self.count} on {topic}: {exc}")
+
+
 def create_driver_topics(node, depth: int, on_trajectory, on_hand_command) -> DriverPublishers:
     """The publishers of the driver streams (joint and tactile streams keep `depth` messages,
     the camera 10, its pose latched) and the subscriptions to the arm and hand commands."""

@@ -38,7 +38,7 @@ from affordance_ros.core.sim import SimCell, SimCellConfig
 from affordance_ros.core.sim.lockstep import StreamSchedule
 from affordance_ros.nodes.common import run_node, sec_to_stamp, stamp_to_sec, stream_qos
 from affordance_ros.nodes.conversions import set_pose
-from affordance_ros.nodes.driver_topics import create_driver_topics
+from affordance_ros.nodes.driver_topics import CommandRefusals, create_driver_topics
 
 
 class SimBridge(Node):
@@ -80,7 +80,7 @@ class SimBridge(Node):
         self.lock = threading.Lock()  # the cell is touched by the loop and by callbacks
         self._joint_names = list(self.cell.joint_names)
         self._zone_names = list(self.cell.tactile().zone_names)
-        self.refused = 0
+        self.refuse = CommandRefusals(self.get_logger())
         self.frames = 0
         self._publish_camera_pose()
         self.get_logger().info(
@@ -115,7 +115,7 @@ class SimBridge(Node):
                 status_due += self.status_period
                 self.get_logger().info(
                     f"sim time {t:.1f} s, real-time factor {self.pacer.achieved(t):.1f}, "
-                    f"{self.frames} camera frames, {self.refused} commands refused")
+                    f"{self.frames} camera frames, {self.refuse.count} commands refused")
 
     # ------------------------------------------------------------------ streams
     def publish_clock(self, t: float) -> None:
@@ -166,7 +166,7 @@ class SimBridge(Node):
             with self.lock:
                 self.cell.follow_trajectory(list(msg.joint_names), points, start_time=start)
         except ValueError as exc:
-            self._refuse("/arm_controller/joint_trajectory", exc)
+            self.refuse("/arm_controller/joint_trajectory", exc)
             return
         self.get_logger().debug(
             f"following {len(points)}-point trajectory from t={start:.3f} s")
@@ -181,11 +181,7 @@ class SimBridge(Node):
             with self.lock:
                 self.cell.set_hand_targets(values, max_velocities=maxv)
         except ValueError as exc:
-            self._refuse("/hand_controller/commands", exc)
-
-    def _refuse(self, topic: str, exc: Exception) -> None:
-        self.refused += 1
-        self.get_logger().error(f"refused command #{self.refused} on {topic}: {exc}")
+            self.refuse("/hand_controller/commands", exc)
 
     # ------------------------------------------------------------------ services
     def on_reset(self, request, response):

@@ -40,7 +40,7 @@ from affordance_ros.core.drivers.standin import (
 )
 from affordance_ros.nodes.common import declare_config, run_node, stamp_to_sec
 from affordance_ros.nodes.conversions import set_pose
-from affordance_ros.nodes.driver_topics import create_driver_topics
+from affordance_ros.nodes.driver_topics import CommandRefusals, create_driver_topics
 
 
 def default_urdf() -> Path | None:
@@ -79,7 +79,7 @@ class StandinDriver(Node):
         self.scene = ObjectTable(self.config)
         self._zones = zone_names()
         self._names = list(self.robot.names)
-        self.refused = 0
+        self.refuse = CommandRefusals(self.get_logger())
 
         self.pubs = create_driver_topics(self, depth, self.on_trajectory, self.on_hand_command)
         self.create_service(SpawnObject, "~/place_object", self.on_place)
@@ -139,7 +139,7 @@ class StandinDriver(Node):
             end = self.robot.follow_trajectory(list(msg.joint_names), points,
                                                start if start > now else now, now)
         except ValueError as exc:
-            self._refuse("/arm_controller/joint_trajectory", exc)
+            self.refuse("/arm_controller/joint_trajectory", exc)
             return
         self.get_logger().debug(f"following {len(points)} points until t={end:.3f} s")
 
@@ -148,11 +148,7 @@ class StandinDriver(Node):
             self.robot.update(self.now())
             self.robot.set_hand_targets(list(msg.data))
         except ValueError as exc:
-            self._refuse("/hand_controller/commands", exc)
-
-    def _refuse(self, topic: str, exc: Exception) -> None:
-        self.refused += 1
-        self.get_logger().error(f"refused command #{self.refused} on {topic}: {exc}")
+            self.refuse("/hand_controller/commands", exc)
 
     # ------------------------------------------------------------------ operator services
     def on_place(self, request, response):
