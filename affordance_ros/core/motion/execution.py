@@ -237,6 +237,17 @@ def placement_jitter(seed: int, jitter: float, yaw_jitter: float) -> tuple[float
     return float(dx), float(dy), float(rng.uniform(-yaw_jitter, yaw_jitter))
 
 
+def reset_with_trial_object(cell, obj: TrialObject, seed: int, jitter: float,
+                            yaw_jitter: float) -> None:
+    """Reset the cell and spawn `obj` at the object spot, off by placement_jitter(seed)."""
+    dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)
+    cell.reset()
+    spot = np.asarray(cell.config.object_spot, float)
+    cell.spawn_object(obj.shape, obj.dimensions, position=spot + [dx, dy],
+                      orientation=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
+                      mass=obj.mass)
+
+
 def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: bool = False,
                          reflex_disable_time: float = -1.0,
                          reflex_disable_phase: tuple[str, float] | None = None,
@@ -252,12 +263,7 @@ def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: 
     posture (open / fist) in free space; with config.prepare_duration == 0 the arm is also
     teleported to the swing's start pose."""
     cfg = config or MotionConfig()
-    dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)
-    cell.reset()
-    spot = np.asarray(cell.config.object_spot, float)
-    cell.spawn_object(obj.shape, obj.dimensions, position=spot + [dx, dy],
-                      orientation=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
-                      mass=obj.mass)
+    reset_with_trial_object(cell, obj, seed, jitter, yaw_jitter)
     plan = plan_swing_hand(cell.kinematics, speed, alpha, hand_clenched, reflex_disable_time,
                            cfg, start_configuration=cell.joint_state().positions[:7])
     if reflex_disable_phase is not None:
@@ -283,12 +289,7 @@ def run_primitive_trial(cell, primitives, alpha: float = 0.0, config: MotionConf
     beyond `holding_closure` keeps its grip while the reflex is on)."""
 
     cfg = config or MotionConfig()
-    dx, dy, yaw = placement_jitter(seed, jitter, yaw_jitter)
-    cell.reset()
-    spot = np.asarray(cell.config.object_spot, float)
-    cell.spawn_object(obj.shape, obj.dimensions, position=spot + [dx, dy],
-                      orientation=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
-                      mass=obj.mass)
+    reset_with_trial_object(cell, obj, seed, jitter, yaw_jitter)
     cell.step(int(settle_steps))
     records = []
     for prim in primitives:
