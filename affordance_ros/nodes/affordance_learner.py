@@ -50,7 +50,13 @@ from affordance_ros.core.phase2.learning import (
     write_reports,
 )
 from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
-from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
+from affordance_ros.nodes.common import (
+    declare_config,
+    latched_qos,
+    log_problems,
+    run_node,
+    stream_qos,
+)
 
 
 class AffordanceLearner(Node):
@@ -142,9 +148,7 @@ class AffordanceLearner(Node):
     def on_train(self, request, response):
         try:
             if self.dataset_path:
-                data = read_relations(self.dataset_path)
-                for problem in data.problems:
-                    self.get_logger().warning(problem)
+                data = log_problems(self, read_relations(self.dataset_path))
                 source = self.dataset_path
             else:
                 with self._lock:
@@ -178,6 +182,15 @@ class AffordanceLearner(Node):
         return response
 
     # -- /predict_effect -------------------------------------------------------------------
+    def _loaded_model(self) -> EffectModel:
+        """The current model, read once so that a request uses one model even while ~/train
+        swaps in a new one."""
+        model = self.model
+        if model is None:
+            raise ModelInputError("no model loaded: set model_path or call "
+                                  "/affordance_learner/train")
+        return model
+
     def _perceived_features(self, index: int) -> np.ndarray:
         if self.objects is None:
             raise ModelInputError("no object in view: no /perception/objects message received "
@@ -202,11 +215,8 @@ class AffordanceLearner(Node):
 
     def on_predict(self, request, response):
         response.category_id = -1
-        model = self.model
         try:
-            if model is None:
-                raise ModelInputError("no model loaded: set model_path or call "
-                                      "/affordance_learner/train")
+            model = self._loaded_model()
             if request.behavior != model.behavior:
                 raise ModelInputError(f"unknown behaviour {request.behavior!r}: the model "
                                       f"predicts the effects of {model.behavior!r}")
@@ -239,11 +249,8 @@ class AffordanceLearner(Node):
         """The category an observed effect falls in (checks a prediction against the outcome
         of executing the behaviour)."""
         response.category_id = -1
-        model = self.model
         try:
-            if model is None:
-                raise ModelInputError("no model loaded: set model_path or call "
-                                      "/affordance_learner/train")
+            model = self._loaded_model()
             if request.behavior and request.behavior != model.behavior:
                 raise ModelInputError(f"unknown behaviour {request.behavior!r}: the model "
                                       f"knows the effects of {model.behavior!r}")

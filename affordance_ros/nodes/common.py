@@ -78,6 +78,14 @@ async def sleep_wall(node, seconds: float, clock) -> None:
     await future
 
 
+def log_problems(node, result):
+    """Log each of `result.problems` (the lines a dataset reader or writer skipped) as a
+    warning, so a partly bad file is used but not silently; returns `result`."""
+    for problem in result.problems:
+        node.get_logger().warning(problem)
+    return result
+
+
 class SetupError(RuntimeError):
     """A configuration the node cannot start with (already logged)."""
 

@@ -41,6 +41,7 @@ from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
     declare_config,
     latched_qos,
+    log_problems,
     run_node,
     stream_qos,
 )
@@ -72,8 +73,7 @@ class PrimitiveDiscovery(Node):
                 self.executions = load_phase1_dataset(dataset).executions()
                 self.get_logger().info(f"resumed {len(self.executions)} executions from "
                                        f"{dataset}")
-            for problem in self.writer.problems:
-                self.get_logger().warning(problem)
+            log_problems(self, self.writer)
         except (DatasetError, OSError, ValueError) as exc:
             self.get_logger().error(f"executions dataset unusable, keeping them in memory "
                                     f"only: {exc}")
@@ -155,9 +155,7 @@ class PrimitiveDiscovery(Node):
     def on_run_discovery(self, request, response):
         try:
             if request.dataset:
-                ds = load_phase1_dataset(request.dataset)
-                for problem in ds.problems:
-                    self.get_logger().warning(problem)
+                ds = log_problems(self, load_phase1_dataset(request.dataset))
                 primitives = self.discover(ds.executions(), request.dataset)
             else:
                 self.on_poll(force=True)  # executions that ended but wait for samples
