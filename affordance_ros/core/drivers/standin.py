@@ -12,8 +12,9 @@ swapped out.
   cylinders, spheres that never move). Depth is z along the optical axis (REP 118, NaN = no
   return); confidence falls with incidence angle and at depth edges, like the sim's.
 
-The camera numbers are computed here the way `core/sim/camera.py` computes them (importing it
-would load PyBullet through `core.sim`); test/core/test_standin.py checks that they agree.
+The camera's intrinsics are the sim camera's (`core/cell/intrinsics.py`); its mount is computed
+here the way `core/sim/camera.py` computes it (importing that would load PyBullet through
+`core.sim`); test/core/test_standin.py checks that they agree.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ from affordance_ros.core.cell.hand import (
     JOINT_NAMES,
     TACTILE_ZONES,
 )
+from affordance_ros.core.cell.intrinsics import CameraIntrinsics
+from affordance_ros.core.cell.shapes import DIMENSION_COUNTS, SHAPES, check_shape_dimensions
+from affordance_ros.core.common.arrays import finite_vector
 
-SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere")
-_N_DIMS = {"box": 3, "cylinder": 2, "sphere": 1}
 CAMERA_FRAME = "camera_optical_frame"
 
 
@@ -114,25 +116,9 @@ def look_at_optical(position, target) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics [px]; attribute names as range_features and CameraInfo expect."""
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-
-def camera_intrinsics(cfg: StandinConfig) -> Intrinsics:
-    """fx = fy from 0.23 deg/pixel across the width; principal point where the sim's renderer
-    puts it, (W/2, H/2 - 1), so images from both line up pixel for pixel."""
-    f = (cfg.camera_width / 2.0) / math.tan(math.radians(cfg.camera_width * cfg.deg_per_pixel)
-                                            / 2.0)
-    return Intrinsics(cfg.camera_width, cfg.camera_height, f, f, cfg.camera_width / 2.0,
-                      cfg.camera_height / 2.0 - 1.0)
+def camera_intrinsics(cfg: StandinConfig) -> CameraIntrinsics:
+    return CameraIntrinsics.from_pixel_angle(cfg.camera_width, cfg.camera_height,
+                                             cfg.deg_per_pixel)
 
 
 def camera_pose(cfg: StandinConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -151,17 +137,6 @@ class PlacedObject:
     dimensions: tuple[float, ...]  # box (x, y, z); cylinder (diameter, height); sphere (d,)
     position: np.ndarray  # (3,) centre [m]
     orientation: np.ndarray  # (4,) xyzw
-
-
-def check_object(shape: str, dimensions) -> tuple[float, ...]:
-    if shape not in SHAPES:
-        raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
-    dims = tuple(float(d) for d in np.asarray(dimensions, dtype=float).reshape(-1))
-    if len(dims) != _N_DIMS[shape]:
-        raise ValueError(f"{shape} needs {_N_DIMS[shape]} dimension(s), got {len(dims)}")
-    if not all(math.isfinite(d) and 0 < d <= 2.0 for d in dims):
-        raise ValueError(f"{shape} dimensions must be finite, > 0 and <= 2 m, got {dims}")
-    return dims
 
 
 def half_height(shape: str, dims, rotation: np.ndarray) -> float:
@@ -250,9 +225,7 @@ class SyntheticRangeCamera:
         self.intrinsics = k = camera_intrinsics(cfg)
         self.position, self.orientation = camera_pose(cfg)
         self.rotation = quaternion_to_matrix(self.orientation)  # world <- optical
-        u = (np.arange(k.width) - k.cx) / k.fx
-        v = (np.arange(k.height) - k.cy) / k.fy
-        xn, yn = np.meshgrid(u, v)
+        xn, yn = k.ray_grid()
         rays_optical = np.stack([xn, yn, np.ones_like(xn)], axis=-1).reshape(-1, 3)
         # z component 1 in the optical frame: the ray parameter t is the z-depth itself
         self.rays = rays_optical @ self.rotation.T
@@ -323,18 +296,6 @@ class SyntheticRangeCamera:
 
 
 # ---------------------------------------------------------------------------- robot
-def _vector(values, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: not a list of numbers") from None
-    if arr.size != n:
-        raise ValueError(f"{what}: expected {n} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what}: contains NaN or inf")
-    return arr
-
-
 @dataclass
 class _Trajectory:
     index: np.ndarray  # joint slots it drives
@@ -379,7 +340,7 @@ class KinematicRobot:
         self._slot = {n: i for i, n in enumerate(self.names)}
         self._hand = np.array([self._slot[n] for n in HAND_JOINT_NAMES])
         self.positions = np.zeros(len(self.names))
-        self.positions[[self._slot[n] for n in ARM_JOINT_NAMES]] = _vector(
+        self.positions[[self._slot[n] for n in ARM_JOINT_NAMES]] = finite_vector(
             self.config.rest_pose, len(ARM_JOINT_NAMES), "rest_pose")
         self.velocities = np.zeros(len(self.names))
         self.hand_goal = self.positions[self._hand].copy()
@@ -425,13 +386,13 @@ class KinematicRobot:
                 raise ValueError(f"point {i}: time_from_start {tp} s must be finite, >= 0 and "
                                  "after the previous point")
             prev = tp
-            q = _vector(p["positions"], len(idx), f"point {i} positions")
+            q = finite_vector(p["positions"], len(idx), f"point {i} positions")
             self._check_limits(names, q, f"point {i}")
             if tp == 0.0:  # a first point at 0 replaces the current state
                 times, pos, vel = [], [], []
             times.append(tp)
             pos.append(q)
-            vel.append(_vector(p["velocities"], len(idx), f"point {i} velocities")
+            vel.append(finite_vector(p["velocities"], len(idx), f"point {i} velocities")
                        if all(has_vel) else np.zeros(len(idx)))
         start = max(float(start_time), now)
         self.trajectory = _Trajectory(idx, start, np.asarray(times), np.asarray(pos),
@@ -440,7 +401,7 @@ class KinematicRobot:
 
     def set_hand_targets(self, values: Sequence[float]) -> None:
         """16 targets [rad] in HAND_JOINT_NAMES order; reached at hand_max_velocity."""
-        q = _vector(values, len(HAND_JOINT_NAMES), "hand command")
+        q = finite_vector(values, len(HAND_JOINT_NAMES), "hand command")
         self._check_limits(HAND_JOINT_NAMES, q, "hand command")
         self.hand_goal = q
 
@@ -510,10 +471,10 @@ class ObjectTable:
             raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
         if dimensions is None or len(dimensions) == 0:
             dimensions = self.rng.uniform(cfg.object_size_min, cfg.object_size_max,
-                                          _N_DIMS[shape])
-        dims = check_object(shape, dimensions)
+                                          DIMENSION_COUNTS[shape])
+        dims = check_shape_dimensions(shape, dimensions, max_size=2.0)
         if orientation is not None:
-            q = _vector(orientation, 4, "orientation")
+            q = finite_vector(orientation, 4, "orientation")
         elif random_orientation:
             yaw = self.rng.uniform(-math.pi, math.pi)
             r = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0],
@@ -528,11 +489,11 @@ class ObjectTable:
         q = q / np.linalg.norm(q)
         xy = cfg.object_spot if position is None else position
         if len(xy) == 2:
-            x, y = _vector(xy, 2, "position")
+            x, y = finite_vector(xy, 2, "position")
             pos = np.array([x, y, cfg.table_height + half_height(shape, dims,
                                                                  quaternion_to_matrix(q))])
         else:
-            pos = _vector(position, 3, "position")
+            pos = finite_vector(position, 3, "position")
         obj = PlacedObject(self._next_id, shape, dims, pos, q)
         self._next_id += 1
         if clear_existing:
