@@ -87,6 +87,8 @@ async def sleep_wall(node, seconds: float, clock) -> None:
     from rclpy.task import Future
 
     future = Future()
+    if not node.context.ok():  # shutting down: a timer can no longer be made
+        return
 
     def wake():
         timer.cancel()

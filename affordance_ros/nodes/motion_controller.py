@@ -127,6 +127,7 @@ class MotionController(Node):
         # callers number their trials with, so the two never meet in a recording.
         self.next_id = AUTO_ID_START
         self.used_ids: set[int] = set()
+        self.accepted = None  # a goal accepted and not yet executing (its id, or "assigned")
         self.q_arm = self.q_hand = None  # latest measured joints
         self.palm_velocity = np.zeros(3)
         self._arm_index = self._hand_index = None
@@ -248,11 +249,13 @@ class MotionController(Node):
             validate_request(request_from_goal(goal), self.primitives, self.config)
         except GoalError as exc:
             return self.reject(goal, str(exc))
-        if self.execution is not None:
-            return self.reject(goal, f"another behaviour is executing (execution "
-                               f"{self.execution.id})")
+        if self.execution is not None or self.accepted is not None:
+            busy = self.execution.id if self.execution is not None else self.accepted
+            return self.reject(goal, f"another behaviour is executing (execution {busy})")
         if goal.execution_id and goal.execution_id in self.used_ids:
             return self.reject(goal, f"execution id {goal.execution_id} was already used")
+        # Busy from now on: the execution starts only once its plan is made (~0.1-0.2 s).
+        self.accepted = goal.execution_id or "assigned"
         return GoalResponse.ACCEPT
 
     def reject(self, goal, reason: str) -> GoalResponse:
@@ -270,15 +273,15 @@ class MotionController(Node):
         result = ExecuteBehavior.Result(execution_id=goal.execution_id or 0)
 
         def fail(reason: str):
-            self.get_logger().error(f"execute_behavior '{goal.behavior}' failed: {reason}")
-            handle.abort()
+            self.accepted = None
             result.success, result.summary = False, reason
+            if self.context.ok():  # else the node is shutting down: nothing to tell
+                self.get_logger().error(f"execute_behavior '{goal.behavior}' failed: {reason}")
+                handle.abort()
             return result
 
         if not await self.wait_for_joint_states():
             return fail(f"no /joint_states within {self.joint_state_timeout:.0f} s")
-        if self.execution is not None:  # accepted while idle, another one started meanwhile
-            return fail("another behaviour is executing")
         try:
             plan, holding = plan_request(request_from_goal(goal), self.primitives,
                                          self.kinematics, self.config, self.q_arm,
@@ -295,12 +298,15 @@ class MotionController(Node):
         # Planning blocked this executor (IK, ~0.1-0.2 s): let the queued /clock messages in,
         # then start a little in the future so the bridge and this node share the start time.
         await self.sleep_wall(0.02)
+        if not self.context.ok():
+            return fail("shutting down")
         start = self.now() + self.start_lead
         reflex = GraspReflex(self.config)
         reflex.reset(plan.hand_clenched, disable_time, start_time=start, holding=holding)
         ex = Execution(execution_id, plan, reflex, start, handle, params)
         with self.lock:
             self.execution = ex
+            self.accepted = None
         ex.sent_targets = reflex.targets
         self.hand_pub.publish(Float64MultiArray(data=[float(v) for v in ex.sent_targets]))
         self.traj_pub.publish(self.trajectory_msg(plan, start))
@@ -360,7 +366,7 @@ class MotionController(Node):
     async def wait_for_joint_states(self) -> bool:
         deadline = time.monotonic() + self.joint_state_timeout
         while self.q_arm is None:
-            if time.monotonic() > deadline:
+            if time.monotonic() > deadline or not self.context.ok():
                 return False
             await self.sleep_wall(0.05)
         return True
