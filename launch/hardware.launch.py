@@ -3,7 +3,7 @@ sim_bridge. The Motoman / Gifu / SR-4000 drivers (docs/hardware.md) are started 
 and must publish the topics sim_bridge publishes; everything runs on wall-clock time.
 
     ros2 launch affordance_ros hardware.launch.py [operator_mode:=true] [record:=true]
-        [output_dir:=recordings] [standin:=false] [log_level:=info]
+        [output_dir:=recordings] [standin:=false] [explorer_run:=phase1] [log_level:=info]
 
 operator_mode: the explorer does not spawn objects; it waits for one to appear on
 /perception/objects and for the operator to confirm (docs/hardware.md). standin:=true starts
@@ -39,7 +39,11 @@ def generate_launch_description():
                               description="session_recorder output folder"),
         DeclareLaunchArgument("standin", default_value="false",
                               description="start standin_driver in place of the drivers"),
-        DeclareLaunchArgument("log_level", default_value="info"),
+        DeclareLaunchArgument("explorer_run", default_value="phase1",
+                              description="explorer stages: phase1 | phase2 | check | all, "
+                              "comma-separated; idle = the cell waits for your goals"),
+        DeclareLaunchArgument("log_level", default_value="info",
+                              description="log level of every node: debug, info, warn, error"),
 
         Node(package=PACKAGE, executable="standin_driver", name="standin_driver",
              output="screen", ros_arguments=log,
@@ -64,7 +68,8 @@ def generate_launch_description():
              ros_arguments=log,
              parameters=[config("explorer.yaml"), wall_time, {
                  "operator_mode": ParameterValue(LaunchConfiguration("operator_mode"),
-                                                 value_type=bool)}]),
+                                                 value_type=bool),
+                 "run": LaunchConfiguration("explorer_run")}]),
         Node(package=PACKAGE, executable="session_recorder", name="session_recorder",
              output="screen", ros_arguments=log,
              condition=IfCondition(LaunchConfiguration("record")),

@@ -33,7 +33,8 @@ def generate_launch_description():
                               description="'' = session_<YYYYmmdd-HHMMSS>"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
                               description="true next to sim_bridge (log times = sim time)"),
-        DeclareLaunchArgument("log_level", default_value="info"),
+        DeclareLaunchArgument("log_level", default_value="info",
+                              description="log level of every node: debug, info, warn, error"),
 
         Node(package=PACKAGE, executable="session_recorder", name="session_recorder",
              output="screen", ros_arguments=["--log-level", LaunchConfiguration("log_level")],

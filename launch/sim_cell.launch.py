@@ -1,7 +1,10 @@
 """The whole developmental graph on the simulated cell (PyBullet sim_bridge).
 
     ros2 launch affordance_ros sim_cell.launch.py [real_time_factor:=1.0] [record:=true]
-        [output_dir:=recordings] [use_sim_time:=true] [log_level:=info]
+        [output_dir:=recordings] [use_sim_time:=true] [explorer_run:=phase1] [log_level:=info]
+
+`explorer_run:=idle` brings the cell up without an experiment: drive it yourself with
+`ros2 action send_goal /motion_controller/execute_behavior ...` and `ros2 service call`.
 
 Every node reads config/<executable>.yaml from this package's share directory; sim_bridge also
 reads the cell description config/sim_cell.yaml. All nodes but sim_bridge (the clock source)
@@ -37,7 +40,11 @@ def generate_launch_description():
                               description="also start session_recorder (MCAP bag)"),
         DeclareLaunchArgument("output_dir", default_value="recordings",
                               description="session_recorder output folder"),
-        DeclareLaunchArgument("log_level", default_value="info"),
+        DeclareLaunchArgument("explorer_run", default_value="phase1",
+                              description="explorer stages: phase1 | phase2 | check | all, "
+                              "comma-separated; idle = the cell waits for your goals"),
+        DeclareLaunchArgument("log_level", default_value="info",
+                              description="log level of every node: debug, info, warn, error"),
 
         Node(package=PACKAGE, executable="sim_bridge", name="sim_bridge", output="screen",
              ros_arguments=log,
@@ -62,7 +69,8 @@ def generate_launch_description():
              parameters=[config("affordance_learner.yaml"), sim_time]),
         Node(package=PACKAGE, executable="explorer", name="explorer", output="screen",
              ros_arguments=log,
-             parameters=[config("explorer.yaml"), sim_time, {"operator_mode": False}]),
+             parameters=[config("explorer.yaml"), sim_time, {
+                 "operator_mode": False, "run": LaunchConfiguration("explorer_run")}]),
         Node(package=PACKAGE, executable="session_recorder", name="session_recorder",
              output="screen", ros_arguments=log,
              condition=IfCondition(LaunchConfiguration("record")),

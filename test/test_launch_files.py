@@ -126,6 +126,10 @@ def test_launch_arguments_are_declared(path):
     declared = set(_str_args(lf.tree, "DeclareLaunchArgument"))
     used = set(_str_args(lf.tree, "LaunchConfiguration"))
     assert used <= declared, f"{path.name}: undeclared launch arguments {used - declared}"
+    undescribed = [c.args[0].value for c in ast.walk(lf.tree)
+                   if isinstance(c, ast.Call) and _name(c.func) == "DeclareLaunchArgument"
+                   and not _kw(c, "description")]
+    assert not undescribed, f"{path.name}: launch arguments without a description {undescribed}"
     # config paths resolve in this package's share directory
     shares = [c.args[0] for c in ast.walk(lf.tree)
               if isinstance(c, ast.Call) and _name(c.func) == "FindPackageShare"]
@@ -181,3 +185,21 @@ def test_launch_files_are_installed(share_dir):
     adding one."""
     for path in launch_files():
         assert (share_dir / "launch" / path.name).is_file(), path.name
+
+
+@pytest.mark.parametrize("name", ["sim_cell.launch.py", "hardware.launch.py"])
+def test_the_explorer_can_start_idle(name):
+    """explorer_run:=idle brings the cell up without an experiment; the default is the
+    explorer's own (config/explorer.yaml: phase1)."""
+    lf = LaunchFile(LAUNCH_DIR / name)
+    args = {c.args[0].value: _kw(c, "default_value") for c in ast.walk(lf.tree)
+            if isinstance(c, ast.Call) and _name(c.func) == "DeclareLaunchArgument"}
+    explorer_yaml = yaml.safe_load((ROOT / "config" / "explorer.yaml").read_text())
+    assert args["explorer_run"].value == explorer_yaml["explorer"]["ros__parameters"]["run"]
+    (call,) = [c for _, exe, _, _, c in lf.nodes if exe == "explorer"]
+    overrides = [d for d in _kw(call, "parameters").elts if isinstance(d, ast.Dict)]
+    runs = [v for d in overrides for k, v in zip(d.keys, d.values)
+            if isinstance(k, ast.Constant) and k.value == "run"]
+    assert len(runs) == 1 and _str_args(ast.Module(body=[ast.Expr(runs[0])]),
+                                        "LaunchConfiguration") == ["explorer_run"]
+
