@@ -13,7 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from affordance_ros.core.common.config import config_from_dict, config_from_yaml, config_to_dict
+from affordance_ros.core.common.config import (
+    Settings,
+    config_from_yaml,
+    config_to_dict,
+)
 
 
 @dataclass(frozen=True)
@@ -148,7 +152,7 @@ class TactileConfig:
 
 
 @dataclass(frozen=True)
-class SimCellConfig:
+class SimCellConfig(Settings):
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     table: TableConfig = field(default_factory=TableConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
@@ -168,10 +172,6 @@ class SimCellConfig:
     def shoulder_height(self) -> float:
         return self.arm.bar_height + self.arm.shoulder_offset
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any] | None) -> SimCellConfig:
-        """Build from a (possibly partial) nested mapping; unknown keys raise ValueError."""
-        return config_from_dict(cls, data)
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> SimCellConfig:

@@ -23,6 +23,22 @@ import numpy as np
 import yaml
 
 
+class Settings:
+    """Base of the config dataclasses: `from_dict`, `from_yaml` and `to_dict` with this
+    module's rules (typed values, unknown keys rejected by name)."""
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any] | None = None):
+        return config_from_dict(cls, values)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, node: str | None = None):
+        return config_from_yaml(cls, path, node)
+
+    def to_dict(self) -> dict[str, Any]:
+        return config_to_dict(self)
+
+
 def setting(default, description: str, *, lo: float | None = None,
             hi: float | None = None, live: bool = False):
     """A config field with its documentation: what it is (with its unit), its bounds (shown

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+from affordance_ros.core.common.config import Settings, config_from_yaml
 
 NODE_NAME = "motion_controller"
 
 
 @dataclass(frozen=True)
-class MotionConfig:
+class MotionConfig(Settings):
     # --- timing ---------------------------------------------------------------------------
     control_rate: float = 240.0  # [Hz] reflex / hand-command tick of the node (sim: 1 step)
     trajectory_point_rate: float = 60.0  # [Hz] JointTrajectory point spacing of a plan
@@ -88,10 +88,6 @@ class MotionConfig:
                 or len(self.default_object_position) != 3:
             raise ValueError("rest_pose and home_pose need 7 values, default_object_position 3")
 
-    @classmethod
-    def from_dict(cls, values: dict[str, Any] | None) -> MotionConfig:
-        """Build from a flat mapping (e.g. the node's parameters); unknown keys raise."""
-        return config_from_dict(cls, values)
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = NODE_NAME) -> MotionConfig:

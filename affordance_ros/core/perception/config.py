@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+from affordance_ros.core.common.config import Settings, config_from_yaml
 
 CENTRE_METHODS = ("top", "centroid")
 
@@ -28,7 +28,7 @@ def _vec3(name: str, value) -> tuple[float, float, float]:
 
 
 @dataclass(frozen=True)
-class RangeFeaturesConfig:
+class RangeFeaturesConfig(Settings):
     # OpenCV worker threads, set process-wide (cv2.setNumThreads) when an extractor is made;
     # 0 = leave OpenCV's setting. Its thread pool costs more than it gains on 176 x 144
     # frames: on the loaded 2-core machine 1 thread gave a ~20 % lower median and a p99 of
@@ -142,10 +142,6 @@ class RangeFeaturesConfig:
         if self.centre_method not in CENTRE_METHODS:
             raise ValueError(f"centre_method must be one of {CENTRE_METHODS}")
 
-    @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> RangeFeaturesConfig:
-        """Build from a flat mapping (e.g. ROS parameters); unknown keys raise ValueError."""
-        return config_from_dict(cls, values)
 
     @classmethod
     def from_yaml(cls, path: str | Path, node_name: str = "range_features"

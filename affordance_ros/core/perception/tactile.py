@@ -24,7 +24,7 @@ from enum import IntEnum
 import numpy as np
 
 from affordance_ros.core.cell.hand import NUM_TACTILE_ZONES, PALM_ZONE
-from affordance_ros.core.common.config import config_from_dict, setting
+from affordance_ros.core.common.config import Settings, setting
 
 
 class TouchState(IntEnum):
@@ -41,7 +41,7 @@ class TactileInputError(ValueError):
 
 
 @dataclass(frozen=True)
-class TactileConfig:
+class TactileConfig(Settings):
     window_size: int = setting(50, "N of the Gaussian window G(N, sigma) [samples]; its first "
                                "half weights the newest samples", lo=2, hi=10000, live=True)
     sigma: float = setting(0.5, "sigma of the Gaussian window (in units of N)", lo=0.0,
@@ -67,9 +67,6 @@ class TactileConfig:
         if self.num_zones < 1:
             raise ValueError(f"num_zones must be >= 1, got {self.num_zones}")
 
-    @classmethod
-    def from_dict(cls, values: dict) -> TactileConfig:
-        return config_from_dict(cls, values)
 
 def half_gaussian_window(window_size: int = 50, sigma: float = 0.5,
                          normalize: bool = True) -> np.ndarray:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import Settings
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
 from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.motion.swing_hand import plan_swing_hand
@@ -39,7 +39,7 @@ HAND_CODES = {"open": 0, "clenched": 1}
 
 
 @dataclass(frozen=True)
-class Phase1Config:
+class Phase1Config(Settings):
     """One Phase I experiment (`config/explorer.yaml`, section phase1)."""
 
     seed: int = 0
@@ -60,9 +60,6 @@ class Phase1Config:
         if not 0 <= self.reflex_disable_probability <= 1:
             raise ValueError("reflex_disable_probability must be in [0, 1]")
 
-    @classmethod
-    def from_dict(cls, values: dict | None) -> Phase1Config:
-        return config_from_dict(cls, values)
 
 @dataclass(frozen=True)
 class TrialSpec:

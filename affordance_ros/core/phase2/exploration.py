@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import Settings
 from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
@@ -50,7 +50,7 @@ PRESETS = {  # boxes, cylinders, spheres
 
 
 @dataclass(frozen=True)
-class Phase2Config:
+class Phase2Config(Settings):
     """One Phase II experiment (`config/explorer.yaml`, section phase2)."""
 
     seed: int = 0
@@ -109,9 +109,6 @@ class Phase2Config:
             values.update(dict(zip(("boxes", "cylinders", "spheres"), PRESETS[preset])))
         return values
 
-    @classmethod
-    def from_dict(cls, values: dict | None) -> Phase2Config:
-        return config_from_dict(cls, values)
 
 @dataclass(frozen=True)
 class TrialObjectConfig:
@@ -131,7 +128,7 @@ class CheckConfig:
 
 
 @dataclass(frozen=True)
-class ExplorerConfig:
+class ExplorerConfig(Settings):
     """The explorer node's parameters (`config/explorer.yaml`): which stages run, both
     phases' experiments, and where in the graph the services it calls live."""
 
@@ -177,9 +174,6 @@ class ExplorerConfig:
             return []
         return [m.strip() for m in self.run.split(",") if m.strip()]
 
-    @classmethod
-    def from_dict(cls, values: dict | None) -> ExplorerConfig:
-        return config_from_dict(cls, values)
 
 
 @dataclass(frozen=True)
