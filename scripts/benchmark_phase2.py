@@ -25,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-# Paper Table II (channel categories after the predictability checks) and Table III.
-PAPER_TABLE_II = {"visibility": "2", "tactile": "3 -> 2", "position": "3 -> 2",
-                  "shape": "none accepted"}
-PAPER_TABLE_III = ["disappeared", "grasped and disappeared", "grasped", "pushed"]
+from affordance_ros.core.report.paper import paper_reference
+
+PAPER = paper_reference()  # core/report/paper.yaml
+PAPER_TABLE_II = {ch: k for ch, (k, _) in PAPER["table_ii"].items()}
+PAPER_TABLE_III = PAPER["table_iii"]
 
 
 def channel_summary(clustering) -> dict:

@@ -40,42 +40,13 @@ from pathlib import Path
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase1.exploration import load_phase1_dataset
 from affordance_ros.core.report.doc import Doc
+from affordance_ros.core.report.paper import paper_reference
 from affordance_ros.core.report.scene_figure import demo_scene_figure
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_BENCHMARKS = REPO / "output" / "benchmarks" / "benchmarks.json"
 
-# What the paper reports (Ugur, Sahin & Oztop, IROS 2012), as given in the project brief.
-# A value of None is shown as "not transcribed" rather than guessed.
-PAPER = {
-    "citation": "E. Ugur, E. Sahin, E. Oztop, \"Self-discovery of motor primitives and "
-                "learning grasp affordances\", IROS 2012",
-    # Table I: (label, hand, initial -> final touch, what the paper says about it)
-    "table_i": [
-        ("grasp", "open", "off->on", "palm touch, the reflex closes the hand (slow swing)"),
-        ("carry", "open", "on->on", "object held while the hand moves back"),
-        ("drop", "open", "on->off", "object lost while moving back at high speed"),
-        ("release", "open", "on->off", "reflex disabled: the hand opens"),
-        ("hit", "open", "off->onf", "brief touch (fast swing)"),
-        ("move-hand-1", "open", "onf->off", "moving on after a brief touch"),
-        ("move-hand-2", "open", "off->off", "moving without contact"),
-        ("tap", "clenched", "off->onf", "brief touch with the fist"),
-        ("drag-1", "clenched", "off->on / on->off", "fist pushes the object (towards it)"),
-        ("drag-2", "clenched", "on->on / on->off", "fist in contact moving back"),
-        ("move-hand-1", "clenched", "onf->off", "moving on after a brief touch"),
-        ("move-hand-2", "clenched", "off->off", "moving without contact"),
-    ],
-    "grasp_speed_threshold": 0.22,  # [m/s] slower swings grasp, faster ones hit
-    # Table II: k per attempt (k_max lowered when a category is unpredictable); None = none
-    "table_ii": {"visibility": ("2", 2), "tactile": ("3 -> 2", 2), "position": ("3 -> 2", 2),
-                 "shape": ("none accepted", None)},
-    "table_iii": ["disappeared", "grasped and disappeared", "grasped", "pushed"],
-    "objects": "2000 boxes, 400 cylinders, 400 spheres",
-    "n_train": 2200,
-    "n_test": 600,
-    "prediction_accuracy": None,
-    "perfect_information_gain": 0.05,  # "perfect object information helps by only ~5%"
-}
+PAPER = paper_reference()  # core/report/paper.yaml
 
 
 @dataclass
