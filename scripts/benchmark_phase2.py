@@ -25,7 +25,20 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.exploration import (
+    PRESETS,
+    Phase2Config,
+    run_phase2_batch,
+    select_primitive,
+)
+from affordance_ros.core.phase2.features import CHANNEL_ORDER
 from affordance_ros.core.report.paper import paper_reference
+from affordance_ros.tools.phase2_batch import (
+    DEFAULT_PARAMS,
+    learn,
+    phase2_config_from_yaml,
+)
 
 PAPER = paper_reference()  # core/report/paper.yaml
 PAPER_TABLE_II = {ch: k for ch, (k, _) in PAPER["table_ii"].items()}
@@ -45,19 +58,6 @@ def channel_summary(clustering) -> dict:
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.phase1.discovery import load_primitives
-    from affordance_ros.core.phase2.exploration import (
-        PRESETS,
-        Phase2Config,
-        run_phase2_batch,
-        select_primitive,
-    )
-    from affordance_ros.core.phase2.features import CHANNEL_ORDER
-    from affordance_ros.tools.phase2_batch import (
-        DEFAULT_PARAMS,
-        learn,
-        phase2_config_from_yaml,
-    )
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--primitives", help="Phase I primitives.json (default: run Phase I)")

@@ -26,18 +26,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
+import affordance_ros.core.phase2.trial as trial_module  # noqa: E402
+from affordance_ros.core.phase1.discovery import load_primitives  # noqa: E402
+from affordance_ros.core.phase2.exploration import (  # noqa: E402
+    Phase2Config,
+    phase2_trials,
+    run_phase2_trial,
+    select_primitive,
+)
+
 GRASP_SIGNATURE = "open off->on reflex towards_object"
 
 
 def main(argv=None) -> int:
-    import affordance_ros.core.motion as motion
-    from affordance_ros.core.phase1.discovery import load_primitives
-    from affordance_ros.core.phase2.exploration import (
-        Phase2Config,
-        phase2_trials,
-        run_phase2_trial,
-        select_primitive,
-    )
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dataset", help="a Phase II relations.jsonl")
@@ -58,14 +59,14 @@ def main(argv=None) -> int:
     print(f"{len(pick)} of {len(rows)} trials wrapped the object (C >= {args.min_touch})")
 
     records = []  # the grasp's and the home plan's ExecutionRecords of the trial in flight
-    execute = motion.execute_swing_hand
+    execute = trial_module.execute_swing_hand
 
     def recording(*a, **k):
         rec = execute(*a, **k)
         records.append(rec)
         return rec
 
-    motion.execute_swing_hand = recording  # run_phase2_trial imports it at call time
+    trial_module.execute_swing_hand = recording  # what SimTrialCell calls
     counts = collections.Counter()
     mismatches = 0
     print("| trial | shape | size [cm] | C end | palm | lost | at [s] | status |")

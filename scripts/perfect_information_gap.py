@@ -22,19 +22,20 @@ import sys
 
 import numpy as np
 
+from affordance_ros.core.phase2.dataset import read_relations
+from affordance_ros.core.phase2.features import CHANNELS
+from affordance_ros.core.phase2.learning import (
+    LearningConfig,
+    learn_affordances,
+    perfect_inputs,
+    predictor_inputs,
+    split_accuracies,
+)
+
 
 def main(argv=None) -> int:
     from scipy.spatial.transform import Rotation
 
-    from affordance_ros.core.phase2.dataset import read_relations
-    from affordance_ros.core.phase2.features import CHANNELS
-    from affordance_ros.core.phase2.learning import (
-        LearningConfig,
-        learn_affordances,
-        perfect_inputs,
-        predictor_inputs,
-        split_accuracies,
-    )
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("datasets", nargs="+")
