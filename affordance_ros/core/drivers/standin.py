@@ -30,6 +30,7 @@ from affordance_ros.core.cell.hand import (
     JOINT_NAMES,
     TACTILE_ZONES,
 )
+from affordance_ros.core.common.config import setting
 
 SHAPES: tuple[str, ...] = ("box", "cylinder", "sphere")
 _N_DIMS = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -41,32 +42,42 @@ class StandinConfig:
     """Defaults equal config/sim_cell.yaml (camera, table, object spot, arm rest pose)."""
 
     # SR-4000-like camera: 176 x 144 px, 0.23 deg per pixel, mounted looking at the table
-    camera_width: int = 176
-    camera_height: int = 144
-    deg_per_pixel: float = 0.23
-    camera_position: tuple[float, float, float] = (1.85, 0.0, 2.0)  # [m] world
-    camera_target: tuple[float, float, float] = (0.65, 0.0, 0.8)  # [m] world, look-at point
-    min_range: float = 0.1  # [m] radial; outside [min_range, max_range] -> NaN
-    max_range: float = 5.0
-    noise_sigma: float = 0.01  # [m] depth noise at confidence 1 (0 = none)
-    noise_low_confidence_gain: float = 1.0  # sigma * (1 + gain * (1 - confidence))
-    grazing_angle_deg: float = 80.0  # confidence 0 at this incidence angle
-    edge_jump_min: float = 0.02  # [m] depth second difference where confidence starts to drop
-    edge_jump_max: float = 0.06  # [m] ... and reaches 0
+    camera_width: int = setting(176, "[px] range image width", lo=1)
+    camera_height: int = setting(144, "[px] range image height", lo=1)
+    deg_per_pixel: float = setting(0.23, "[deg] angular size of a pixel", lo=0.0)
+    camera_position: tuple[float, float, float] = setting((1.85, 0.0, 2.0),
+                                                          "[m] camera position, world frame")
+    camera_target: tuple[float, float, float] = setting((0.65, 0.0, 0.8), "[m] look-at point "
+                                                        "of the camera, world frame")
+    min_range: float = setting(0.1, "[m] radial; returns outside [min_range, max_range] are "
+                               "NaN", lo=0.0)
+    max_range: float = setting(5.0, "[m] radial; see min_range", lo=0.0)
+    noise_sigma: float = setting(0.01, "[m] depth noise at confidence 1 (0 = none)", lo=0.0)
+    noise_low_confidence_gain: float = setting(1.0, "noise sigma x (1 + gain x (1 - "
+                                               "confidence))", lo=0.0)
+    grazing_angle_deg: float = setting(80.0, "[deg] confidence 0 at this incidence angle",
+                                       lo=0.0)
+    edge_jump_min: float = setting(0.02, "[m] depth second difference where confidence starts "
+                                   "to drop", lo=0.0)
+    edge_jump_max: float = setting(0.06, "[m] ... and reaches 0", lo=0.0)
     # scene: floor at z = 0, table top 100 x 70 cm at 0.75 m, 40 cm in front of the robot
-    table_near_edge_x: float = 0.4
-    table_depth_x: float = 0.7
-    table_width_y: float = 1.0
-    table_center_y: float = 0.0
-    table_height: float = 0.75
-    table_thickness: float = 0.04
-    object_spot: tuple[float, float] = (0.65, 0.0)  # [m] where "place here" puts an object
-    object_size_min: float = 0.08  # [m] random dimensions when a request gives none
-    object_size_max: float = 0.4
+    table_near_edge_x: float = setting(0.4, "[m] world x of the table's near edge")
+    table_depth_x: float = setting(0.7, "[m] table depth along x", lo=0.0)
+    table_width_y: float = setting(1.0, "[m] table width along y", lo=0.0)
+    table_center_y: float = setting(0.0, "[m] world y of the table centre")
+    table_height: float = setting(0.75, "[m] world z of the table top")
+    table_thickness: float = setting(0.04, "[m] table top thickness", lo=0.0)
+    object_spot: tuple[float, float] = setting((0.65, 0.0), "[m] x, y where 'place here' puts "
+                                               "an object")
+    object_size_min: float = setting(0.08, "[m] random dimensions when a request gives none: "
+                                     "lower bound", lo=0.0)
+    object_size_max: float = setting(0.4, "[m] random dimensions: upper bound", lo=0.0)
     # robot
-    rest_pose: tuple[float, ...] = (-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)  # [rad] arm at start
-    hand_max_velocity: float = 6.0  # [rad/s] finger speed cap (the controller ramps its own)
-    seed: int = 0  # camera noise and random object requests
+    rest_pose: tuple[float, ...] = setting((-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0),
+                                           "[rad] arm joints 1..7 at start")
+    hand_max_velocity: float = setting(6.0, "[rad/s] finger speed cap (the controller ramps "
+                                       "its own)", lo=0.0)
+    seed: int = setting(0, "seed of camera noise and random object requests")
 
 
 # ---------------------------------------------------------------------------- geometry

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+from affordance_ros.core.common.config import config_from_dict, config_from_yaml, setting
 
 NODE_NAME = "motion_controller"
 
@@ -22,48 +22,71 @@ NODE_NAME = "motion_controller"
 @dataclass(frozen=True)
 class MotionConfig:
     # --- timing ---------------------------------------------------------------------------
-    control_rate: float = 240.0  # [Hz] reflex / hand-command tick of the node (sim: 1 step)
-    trajectory_point_rate: float = 60.0  # [Hz] JointTrajectory point spacing of a plan
-    prepare_duration: float = 2.0  # [s] current pose -> swing start pose (0: start there)
-    hold_duration: float = 0.5  # [s] still at the end of the withdraw (outcome settles)
-    touch_stop_hold: float = 1.0  # [s] still after a movement that ended on touch (grasp):
-    #                               the reflex closes the hand meanwhile
-    touch_stop_decel: float = 0.3  # [s] slowing down along the path to that stop (an
-    #                                abrupt halt let a pushed object slide off the palm)
-    min_swing_duration: float = 0.4  # [s] lower bound of the reach / withdraw durations
-    max_swing_duration: float = 4.0  # [s] upper bound (reached as V -> 0)
-    max_speed: float = 0.7  # [m/s] largest accepted swing speed V
+    control_rate: float = setting(240.0, "[Hz] reflex / hand-command tick of the node (sim: 1 "
+                                  "step)", lo=0.0)
+    trajectory_point_rate: float = setting(60.0, "[Hz] JointTrajectory point spacing of a "
+                                           "plan", lo=0.0, live=True)
+    prepare_duration: float = setting(2.0, "[s] current pose -> swing start pose (0: start "
+                                      "there)", lo=0.0, live=True)
+    hold_duration: float = setting(0.5, "[s] still at the end of the withdraw (outcome "
+                                   "settles)", lo=0.0, live=True)
+    touch_stop_hold: float = setting(1.0, "[s] still after a movement that ended on touch "
+                                     "(grasp): the reflex closes the hand meanwhile", lo=0.0,
+                                     live=True)
+    # an abrupt halt let a pushed object slide off the palm
+    touch_stop_decel: float = setting(0.3, "[s] slowing down along the path to that stop",
+                                      lo=0.0, live=True)
+    min_swing_duration: float = setting(0.4, "[s] lower bound of the reach / withdraw "
+                                        "durations", lo=0.0, live=True)
+    max_swing_duration: float = setting(4.0, "[s] upper bound of the reach / withdraw "
+                                        "durations (reached as V -> 0)", lo=0.0, live=True)
+    max_speed: float = setting(0.7, "[m/s] largest accepted swing speed V", lo=0.0, live=True)
     # --- poses ----------------------------------------------------------------------------
-    rest_pose: tuple[float, float, float, float, float, float, float] = (
-        -0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)  # [rad] arm joints 1..7 (= sim arm rest pose)
-    default_object_position: tuple[float, float, float] = (0.65, 0.0, 0.785)  # [m] centre
-    default_object_half_extent: float = 0.025  # [m] half depth of the object along the approach
-    table_height: float = 0.75  # [m] table top (world z)
-    palm_clearance: float = 0.055  # [m] min palm-centre height above the table top
+    rest_pose: tuple[float, float, float, float, float, float, float] = setting(
+        (-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0), "[rad] arm joints 1..7 at rest (= sim arm "
+        "rest pose)")
+    default_object_position: tuple[float, float, float] = setting(
+        (0.65, 0.0, 0.785), "[m] object centre when a goal gives none (robot base frame)")
+    default_object_half_extent: float = setting(0.025, "[m] half depth of the object along "
+                                                "the approach", lo=0.0)
+    table_height: float = setting(0.75, "[m] table top (world z)")
+    palm_clearance: float = setting(0.055, "[m] min palm-centre height above the table top",
+                                    lo=0.0)
     # --- swing-hand geometry (along the approach direction d(alpha)) -----------------------
-    approach_distance: float = 0.175  # [m] palm start -> object's near face
-    overshoot: float = 0.015  # [m] reach ends this far past the object centre
-    grasp_offset: float = 0.015  # [m] object centre this far from the palm centre, fingers' way
-    withdraw_distance: float = 0.15  # [m] carry point: this far back from the object centre...
-    withdraw_lift: float = 0.20  # [m] ...and this high above the reach height
-    withdraw_speed_ratio: float = 1.0  # withdraw peak palm speed = ratio x V
+    approach_distance: float = setting(0.175, "[m] palm start -> object's near face", lo=0.0)
+    overshoot: float = setting(0.015, "[m] reach ends this far past the object centre")
+    grasp_offset: float = setting(0.015, "[m] object centre this far from the palm centre, "
+                                  "the fingers' way")
+    withdraw_distance: float = setting(0.15, "[m] carry point: this far back from the object "
+                                       "centre...", lo=0.0)
+    withdraw_lift: float = setting(0.20, "[m] ...and this high above the reach height")
+    withdraw_speed_ratio: float = setting(1.0, "withdraw peak palm speed = ratio x V", lo=0.0)
     # --- built-in home: first back off the object, then a joint move to home_pose ---------
     # home_pose is where the robot observes effects from: the rest pose turned further about
     # the S axis, palm at (0.23, -0.59, 1.32), so a carried object hangs beside the table
     # (x < 0.40), outside the camera's table region; at the rest pose (palm over the table's
     # corner) it hung 40 cm above the table top and was still perceived.
-    home_pose: tuple[float, float, float, float, float, float, float] = (
-        -1.2, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0)  # [rad]
-    home_retreat_distance: float = 0.10  # [m] palm back along its approach direction...
-    home_retreat_lift: float = 0.10  # [m] ...and up (a joint move alone can sweep the object)
-    home_retreat_speed: float = 0.3  # [m/s] palm peak speed of that retreat
-    ik_position_tolerance: float = 0.005  # [m] plan fails if a waypoint is missed by more
-    ik_orientation_tolerance: float = 0.05  # [rad]
+    home_pose: tuple[float, float, float, float, float, float, float] = setting(
+        (-1.2, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0), "[rad] arm joints 1..7 of the home pose effects "
+        "are observed from (palm at (0.23, -0.59, 1.32), beside the table)")
+    home_retreat_distance: float = setting(0.10, "[m] palm back along its approach direction "
+                                           "before the home move...", lo=0.0)
+    home_retreat_lift: float = setting(0.10, "[m] ...and up (a joint move alone can sweep the "
+                                       "object)", lo=0.0)
+    home_retreat_speed: float = setting(0.3, "[m/s] palm peak speed of that retreat", lo=0.0)
+    ik_position_tolerance: float = setting(0.005, "[m] plan fails if a waypoint is missed by "
+                                           "more", lo=0.0)
+    ik_orientation_tolerance: float = setting(0.05, "[rad] plan fails if a waypoint's "
+                                              "orientation is missed by more", lo=0.0)
     # --- palmar grasp reflex -------------------------------------------------------------
-    closing_speed: float = 0.8  # [rad/s] omega: finger joint speed while the reflex closes
-    opening_speed: float = 2.0  # [rad/s] finger speed when the disabled reflex opens the hand
-    trigger_requires_binary: bool = True  # trigger = palm_contact and binary (else palm only)
-    max_lead: float = 0.3  # [rad] closing setpoints lead measured fingers by at most this
+    closing_speed: float = setting(0.8, "[rad/s] omega: finger joint speed while the reflex "
+                                   "closes", lo=0.0, live=True)
+    opening_speed: float = setting(2.0, "[rad/s] finger speed when the disabled reflex opens "
+                                   "the hand", lo=0.0, live=True)
+    trigger_requires_binary: bool = setting(True, "reflex trigger = palm_contact and binary "
+                                            "touch (else palm contact only)", live=True)
+    max_lead: float = setting(0.3, "[rad] closing setpoints lead measured fingers by at most "
+                              "this", lo=0.0, live=True)
 
     def __post_init__(self):
         positive = ("control_rate", "trajectory_point_rate", "min_swing_duration",

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from affordance_ros.core.common.config import config_from_dict, config_from_yaml
+from affordance_ros.core.common.config import config_from_dict, config_from_yaml, setting
 
 CENTRE_METHODS = ("top", "centroid")
 
@@ -29,72 +29,104 @@ def _vec3(name: str, value) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class RangeFeaturesConfig:
-    # OpenCV worker threads, set process-wide (cv2.setNumThreads) when an extractor is made;
-    # 0 = leave OpenCV's setting. Its thread pool costs more than it gains on 176 x 144
-    # frames: on the loaded 2-core machine 1 thread gave a ~20 % lower median and a p99 of
-    # ~1.1x the median (OpenCV's default 2 threads: ~1.3-1.5x).
-    opencv_threads: int = 1
-    # 1. confidence: pixels with confidence < threshold (or non-finite depth) are dropped.
-    #    The sim's confidence is ~0.4 on box sides seen at 60 deg incidence: keep it low.
-    confidence_threshold: float = 0.15
-    # 2. region of interest, world/table frame (used when the camera pose is given):
-    #    the 100 x 70 cm table top of config/sim_cell.yaml, up to 0.5 m above it.
-    roi_world_min: tuple[float, float, float] = (0.40, -0.50, 0.73)
-    roi_world_max: tuple[float, float, float] = (1.10, 0.50, 1.25)
-    table_height: float = 0.75  # [m] world z of the table top
-    table_tolerance: float = 0.012  # [m] points up to this far above the table are table
-    table_median_size: int = 5  # ROI/table test on a median-filtered depth (1 = raw depth)
-    table_median_max_change: float = 0.05  # [m] larger median changes (edges): raw depth
-    #    without a camera pose: a camera-frame box, and the table plane is fitted (RANSAC)
-    roi_camera_min: tuple[float, float, float] = (-0.6, -0.6, 1.0)
-    roi_camera_max: tuple[float, float, float] = (0.6, 0.45, 1.92)
-    roi_camera_max_height: float = 0.5  # [m] above the fitted plane
-    plane_fit_iterations: int = 64  # RANSAC hypotheses
-    plane_fit_samples: int = 1500  # points scored per hypothesis (subsample)
-    # 3. connected components of object pixels; pixels more than depth_jump_threshold behind
-    #    a neighbour (occlusion boundaries) are cut first (0 = off)
-    depth_jump_threshold: float = 0.08
-    connectivity: int = 8  # 4 or 8
-    min_object_pixels: int = 40  # components with fewer pixels are dropped
-    # 4. boundary erosion (square kernel, pixels)
-    erosion_kernel_size: int = 3
-    erosion_iterations: int = 1
-    # 5. depth filtering inside each object
-    median_kernel_size: int = 5  # 3 or 5 (OpenCV's float32 median supports only these)
-    gaussian_kernel_size: int = 5  # odd
-    gaussian_sigma: float = 1.0  # [px]; 0 = OpenCV's default for the kernel size
-    # 6. normals: central differences of back-projected points, +-normal_step pixels
-    normal_step: int = 1
+    # OpenCV's thread pool costs more than it gains on 176 x 144 frames: on the loaded 2-core
+    # machine 1 thread gave a ~20 % lower median and a p99 of ~1.1x the median (OpenCV's
+    # default 2 threads: ~1.3-1.5x).
+    opencv_threads: int = setting(1, "OpenCV worker threads, set process-wide "
+                                  "(cv2.setNumThreads) when an extractor is made; 0 = leave "
+                                  "OpenCV's setting", lo=0)
+    # 1. The sim's confidence is ~0.4 on box sides seen at 60 deg incidence: keep it low.
+    confidence_threshold: float = setting(0.15, "1. pixels with confidence below this (or "
+                                          "non-finite depth) are dropped", lo=0.0, hi=1.0,
+                                          live=True)
+    # 2. region of interest: the 100 x 70 cm table top of config/sim_cell.yaml, up to 0.5 m
+    #    above it
+    roi_world_min: tuple[float, float, float] = setting(
+        (0.40, -0.50, 0.73), "[m] 2. region of interest, lower corner (x, y, z) in the "
+        "world/table frame (used when the camera pose is given)")
+    roi_world_max: tuple[float, float, float] = setting(
+        (1.10, 0.50, 1.25), "[m] 2. region of interest, upper corner (x, y, z) in the "
+        "world/table frame")
+    table_height: float = setting(0.75, "[m] world z of the table top")
+    table_tolerance: float = setting(0.012, "[m] points up to this far above the table are "
+                                     "table", lo=0.0, live=True)
+    table_median_size: int = setting(5, "ROI/table test on a median-filtered depth of this "
+                                     "kernel size: 1 (raw depth), 3 or 5", lo=1, hi=5)
+    table_median_max_change: float = setting(0.05, "[m] where the median changed the depth "
+                                             "more (edges) the raw depth is used", lo=0.0,
+                                             live=True)
+    roi_camera_min: tuple[float, float, float] = setting(
+        (-0.6, -0.6, 1.0), "[m] without a camera pose: region of interest, lower corner "
+        "(x, y, z) in the camera frame (the table plane is fitted by RANSAC)")
+    roi_camera_max: tuple[float, float, float] = setting(
+        (0.6, 0.45, 1.92), "[m] without a camera pose: region of interest, upper corner "
+        "(x, y, z) in the camera frame")
+    roi_camera_max_height: float = setting(0.5, "[m] without a camera pose: ROI up to this "
+                                           "far above the fitted plane", lo=0.0, live=True)
+    plane_fit_iterations: int = setting(64, "RANSAC hypotheses of the table plane fit", lo=1)
+    plane_fit_samples: int = setting(1500, "points scored per RANSAC hypothesis (subsample)",
+                                     lo=1)
+    depth_jump_threshold: float = setting(0.08, "[m] 3. pixels more than this behind a "
+                                          "neighbour (occlusion boundaries) are cut before "
+                                          "the connected components (0 = off)", lo=0.0,
+                                          live=True)
+    connectivity: int = setting(8, "3. connected components of object pixels: 4 or 8 "
+                                "neighbours", lo=4, hi=8)
+    min_object_pixels: int = setting(40, "3. components with fewer pixels are dropped", lo=1,
+                                     live=True)
+    erosion_kernel_size: int = setting(3, "[px] 4. boundary erosion, square kernel size",
+                                       lo=1)
+    erosion_iterations: int = setting(1, "4. boundary erosion iterations", lo=0)
+    median_kernel_size: int = setting(5, "5. median filter of the depth inside each object: "
+                                      "1 (off), 3 or 5 (OpenCV's float32 median supports only "
+                                      "these)", lo=1, hi=5)
+    gaussian_kernel_size: int = setting(5, "5. Gaussian filter kernel size (odd)", lo=1)
+    gaussian_sigma: float = setting(1.0, "[px] 5. Gaussian filter sigma; 0 = OpenCV's default "
+                                    "for the kernel size", lo=0.0)
+    normal_step: int = setting(1, "[px] 6. normals: central differences of back-projected "
+                               "points, +-normal_step pixels", lo=1)
     # 7. Algorithm 1: k-means of normals, merging, neighbour pruning
-    n_clusters: int = 3
-    kmeans_attempts: int = 2
-    kmeans_max_iterations: int = 20
-    kmeans_epsilon: float = 1e-4
-    kmeans_max_samples: int = 1500  # normals clustered per object (strided subsample)
-    kmeans_min_cluster_pixels: int = 20  # k = min(n_clusters, normals // this), at least 1
-    seed: int = 0  # cv2.setRNGSeed before each k-means: deterministic output
-    merge_angle_deg: float = 20.0  # clusters whose mean normals are closer are merged
-    min_same_surface_neighbours: int = 3  # of the 8 neighbours, else the pixel is dropped
-    min_surface_pixels: int = 8  # smaller surfaces are dropped
-    #    not in the paper: a surface of which less than this fraction survives a 3x3 erosion
-    #    (a band <= ~3 px thick) and whose normal lies between two others' (the normals
-    #    blended across the edge of a box seen on two faces) joins them
-    min_surface_core_fraction: float = 0.4  # 0 = off
-    # 8. mean normal re-estimated from normals within this angle of it (0 = plain mean); the
-    #    std is always over all the surface's normals
-    normal_inlier_angle_deg: float = 15.0
-    # 8. surface extent: w, h = sqrt(12 var) of the surface's points along their in-plane
-    #    principal axes, plus this many pixel footprints (pixels lost at the border: ~1 to low
-    #    confidence and 1 to erosion at silhouettes, the table cut at the bottom of sides;
-    #    3 makes the sim's box faces come out unbiased)
-    extent_padding_px: float = 3.0
-    # 9. object centre (see stages.object_centre): "top" = above the points near the top,
-    #    middle between top and support; "centroid" = mean of the visible points
-    centre_method: str = "top"
-    top_band: float = 0.02  # [m] points this close to the highest one make the top
-    far_edge_padding_px: float = 3.5  # pixels lost at the far silhouette (confidence, erosion)
-    support_margin: float = 0.04  # [m] resting if the lowest point is within
-    support_fraction: float = 0.55  # max(margin, fraction x top height) of the table
+    n_clusters: int = setting(3, "7. k-means clusters of the normals (Algorithm 1)", lo=1,
+                              hi=8)
+    kmeans_attempts: int = setting(2, "7. k-means attempts (best kept)", lo=1)
+    kmeans_max_iterations: int = setting(20, "7. k-means iteration limit", lo=1)
+    kmeans_epsilon: float = setting(1e-4, "7. k-means convergence epsilon (> 0)", lo=0.0)
+    kmeans_max_samples: int = setting(1500, "7. normals clustered per object (strided "
+                                      "subsample)", lo=1)
+    kmeans_min_cluster_pixels: int = setting(20, "7. k = min(n_clusters, normals // this), at "
+                                             "least 1", lo=1, live=True)
+    seed: int = setting(0, "7. cv2.setRNGSeed before each k-means: deterministic output")
+    merge_angle_deg: float = setting(20.0, "[deg] 7. clusters whose mean normals are closer "
+                                     "are merged", lo=0.0, hi=180.0, live=True)
+    min_same_surface_neighbours: int = setting(3, "7. a pixel with fewer of its 8 neighbours "
+                                               "on its surface is dropped", lo=0, hi=8,
+                                               live=True)
+    min_surface_pixels: int = setting(8, "7. smaller surfaces are dropped", lo=1, live=True)
+    # not in the paper: the normals blended across the edge of a box seen on two faces
+    min_surface_core_fraction: float = setting(
+        0.4, "7. a surface of which less than this fraction survives a 3x3 erosion (a band <= "
+        "~3 px thick) and whose normal lies between two others' joins them (0 = off; not in "
+        "the paper)", lo=0.0, live=True)
+    normal_inlier_angle_deg: float = setting(
+        15.0, "[deg] 8. mean normal re-estimated from the normals within this angle of it "
+        "(0 = plain mean); the std is always over all the surface's normals", lo=0.0,
+        live=True)
+    # pixels lost at the border: ~1 to low confidence and 1 to erosion at silhouettes, the
+    # table cut at the bottom of sides; 3 makes the sim's box faces come out unbiased
+    extent_padding_px: float = setting(
+        3.0, "[px] 8. surface extent w, h = sqrt(12 var) of the surface's points along their "
+        "in-plane principal axes, plus this many pixel footprints", lo=0.0, live=True)
+    centre_method: str = setting("top", "9. object centre: 'top' = above the points near the "
+                                 "top, middle between top and support; 'centroid' = mean of "
+                                 "the visible points")
+    top_band: float = setting(0.02, "[m] 9. points this close to the highest one make the top",
+                              lo=0.0, live=True)
+    far_edge_padding_px: float = setting(3.5, "[px] 9. pixels lost at the far silhouette "
+                                         "(confidence, erosion)", lo=0.0, live=True)
+    support_margin: float = setting(0.04, "[m] 9. resting if the lowest point is within "
+                                    "max(support_margin, support_fraction x top height) of "
+                                    "the table", lo=0.0, live=True)
+    support_fraction: float = setting(0.55, "9. see support_margin", lo=0.0, live=True)
 
     def __post_init__(self):
         for name in ("roi_world_min", "roi_world_max", "roi_camera_min", "roi_camera_max"):

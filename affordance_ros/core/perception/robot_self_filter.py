@@ -50,6 +50,10 @@ class RobotSelfFilter:
     def config(self) -> SelfFilterConfig:
         return self.filter.config
 
+    def reconfigure(self, config: SelfFilterConfig) -> None:
+        """Use `config` from the next mask on (the inflated shapes are rebuilt)."""
+        self.filter = SelfFilter(self.filter.shapes, config)
+
     def close(self) -> None:
         self.kinematics.close()
 

@@ -33,6 +33,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from affordance_ros.core.common.config import setting
 from affordance_ros.core.perception.features import PerceptionInputError
 from affordance_ros.core.perception.stages import Pinhole, as_pinhole, as_pose
 
@@ -55,12 +56,14 @@ class URDFGeometryError(ValueError):
 
 @dataclass(frozen=True)
 class SelfFilterConfig:
-    # [m] every link shape is inflated by this much on each side (its silhouette grows, and
-    # the measured depth may lie this far from the link surface and still count as the link)
-    padding: float = 0.02
-    # [m] extra tolerance on the camera side only: a return up to this far in front of the
-    # inflated link still counts as the link (depth noise: the sim's sigma is 1-2 cm)
-    depth_margin: float = 0.02
+    padding: float = setting(0.02, "[m] every link shape is inflated by this much on each "
+                             "side (its silhouette grows, and the measured depth may lie this "
+                             "far from the link surface and still count as the link)", lo=0.0,
+                             live=True)
+    depth_margin: float = setting(0.02, "[m] extra tolerance on the camera side only: a return "
+                                  "up to this far in front of the inflated link still counts "
+                                  "as the link (depth noise: the sim's sigma is 1-2 cm)",
+                                  lo=0.0, live=True)
 
     def __post_init__(self):
         if not (math.isfinite(self.padding) and self.padding >= 0):

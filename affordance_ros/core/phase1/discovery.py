@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.common.config import setting
 from affordance_ros.core.perception.tactile import TouchState, touch_segments
 
 TOWARDS_OBJECT = 1  # HandState / BehaviorPrimitive DIRECTION_* values
@@ -95,10 +96,24 @@ class Segment:
 
 @dataclass(frozen=True)
 class DiscoveryConfig:
-    onf_duration: float = 0.15  # [s] as in touch perception
-    min_segment_samples: int = 3  # shorter direction/reflex-only cuts are merged away
-    min_group_fraction: float = 0.03  # groups below this share of their hand state's
-    min_group_count: int = 3  # executions (or count) are noise, not primitives
+    onf_duration: float = setting(0.15, "[s] an active touch segment shorter than this is "
+                                  "ONF (as in touch perception)", lo=0.0, live=True)
+    min_segment_samples: int = setting(3, "shorter direction/reflex-only cuts are merged away",
+                                       lo=1, live=True)
+    min_group_fraction: float = setting(0.03, "groups below this share of their hand state's "
+                                        "executions are noise, not primitives", lo=0.0, hi=1.0,
+                                        live=True)
+    min_group_count: int = setting(3, "groups of fewer executions are noise, not primitives",
+                                   lo=0, live=True)
+
+    def __post_init__(self):
+        if not self.onf_duration > 0:
+            raise ValueError(f"onf_duration must be > 0, got {self.onf_duration}")
+        if self.min_segment_samples < 1 or self.min_group_count < 0:
+            raise ValueError("min_segment_samples must be >= 1 and min_group_count >= 0")
+        if not 0 <= self.min_group_fraction <= 1:
+            raise ValueError(f"min_group_fraction must be in [0, 1], got "
+                             f"{self.min_group_fraction}")
 
 
 def touch_states(binary: np.ndarray, t: np.ndarray, onf_duration: float) -> np.ndarray:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import config_from_dict, setting
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
 from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.motion.swing_hand import plan_swing_hand
@@ -42,15 +42,17 @@ HAND_CODES = {"open": 0, "clenched": 1}
 class Phase1Config:
     """One Phase I experiment (`config/explorer.yaml`, section phase1)."""
 
-    seed: int = 0
-    open_trials: int = 300  # swing-hand executions with the hand open
-    clenched_trials: int = 100  # ... and with a clenched fist
-    min_speed: float = 0.0  # [m/s] V ~ U[min_speed, max_speed]
-    max_speed: float = 0.70
-    alpha: float = 0.0  # [rad] approach azimuth (Phase I swings along one direction)
-    reflex_disable_probability: float = 0.3  # share of trials whose reflex is switched off
-    position_jitter: float = 0.005  # [m] object placement error, x and y
-    yaw_jitter: float = 0.05  # [rad] object orientation error
+    seed: int = setting(0, "seed of the trials' random speed, reflex disabling and object "
+                        "placement")
+    open_trials: int = setting(300, "swing-hand executions with the hand open", lo=0)
+    clenched_trials: int = setting(100, "swing-hand executions with a clenched fist", lo=0)
+    min_speed: float = setting(0.0, "[m/s] V ~ U[min_speed, max_speed]", lo=0.0)
+    max_speed: float = setting(0.70, "[m/s] V ~ U[min_speed, max_speed]", lo=0.0)
+    alpha: float = setting(0.0, "[rad] approach azimuth (Phase I swings along one direction)")
+    reflex_disable_probability: float = setting(0.3, "share of trials whose reflex is switched "
+                                                "off at a random moment", lo=0.0, hi=1.0)
+    position_jitter: float = setting(0.005, "[m] object placement error, x and y", lo=0.0)
+    yaw_jitter: float = setting(0.05, "[rad] object orientation error", lo=0.0)
 
     def __post_init__(self):
         if self.open_trials < 0 or self.clenched_trials < 0:

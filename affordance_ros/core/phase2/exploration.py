@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
-from affordance_ros.core.common.config import config_from_dict
+from affordance_ros.core.common.config import config_from_dict, setting
 from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
@@ -53,33 +53,43 @@ PRESETS = {  # boxes, cylinders, spheres
 class Phase2Config:
     """One Phase II experiment (`config/explorer.yaml`, section phase2)."""
 
-    seed: int = 0
-    boxes: int = 600
-    cylinders: int = 120
-    spheres: int = 120
-    size_min: float = 0.08  # [m] every dimension uniform in [size_min, size_max]
-    size_max: float = 0.40
-    alpha_max: float = 0.5  # [rad] approach direction alpha ~ U[-alpha_max, alpha_max]
-    settle_time: float = 0.3  # [s sim] after placing, before perceiving f0
-    home_duration: float = 1.0  # [s] joint move to the home pose after the grasp's retreat
-    observe_hold: float = 0.3  # [s] still before the first f_after frame
-    stable_tolerance: float = 0.01  # f_after = first frame whose features moved less
-    stable_interval: float = 0.2  # [s] between the frames compared
-    max_observe_time: float = 2.0  # [s] give up waiting for the scene to settle
-    camera_noise: bool = True
-    # Batch mode: put the arm at the swing's start pose rather than simulating the free-space
-    # prepare move to it (2 s of the ~6 s trial; the graph mode moves the arm there).
-    teleport_prepare: bool = True
-    # Batch mode: plan the grasp's palm line with IK at this point rate [Hz] (the follower
-    # interpolates cubically; 20 Hz is within 0.1 mm of the node's 60 Hz and 3x cheaper).
-    trajectory_point_rate: float = 20.0
-    # Where f_after is observed (core.phase2.trial): "home" (the arm beside the table first)
-    # or "grasp_end" (the paper's: the hand still at the object; needs the self-filter).
-    observe_at: str = "home"
-    # Batch mode: mask the robot's own links in every frame, as range_features does.
-    self_filter: bool = False
-    # The discovered primitive Phase II executes, by its descriptor (select_primitive).
-    behavior_signature: str = GRASP_SIGNATURE
+    seed: int = setting(0, "seed of the trials' objects (shape size, orientation) and "
+                        "approach directions")
+    boxes: int = setting(600, "box trials", lo=0)
+    cylinders: int = setting(120, "cylinder trials", lo=0)
+    spheres: int = setting(120, "sphere trials", lo=0)
+    size_min: float = setting(0.08, "[m] every dimension uniform in [size_min, size_max]",
+                              lo=0.0)
+    size_max: float = setting(0.40, "[m] every dimension uniform in [size_min, size_max]",
+                              lo=0.0)
+    alpha_max: float = setting(0.5, "[rad] approach direction alpha ~ U[-alpha_max, "
+                               "alpha_max], below pi/2", lo=0.0, hi=math.pi / 2)
+    settle_time: float = setting(0.3, "[s sim] after placing, before perceiving f0", lo=0.0)
+    home_duration: float = setting(1.0, "[s] batch mode: joint move to the home pose after "
+                                   "the grasp's retreat", lo=0.0)
+    observe_hold: float = setting(0.3, "[s] still before the first f_after frame", lo=0.0)
+    stable_tolerance: float = setting(0.01, "f_after = the first frame whose features moved "
+                                      "less than this", lo=0.0)
+    stable_interval: float = setting(0.2, "[s] between the frames compared", lo=0.0)
+    max_observe_time: float = setting(2.0, "[s] give up waiting for the scene to settle",
+                                      lo=0.0)
+    camera_noise: bool = setting(True, "batch mode: SR-4000 depth noise on the f0 / f_after "
+                                 "frames")
+    # the free-space prepare move is 2 s of the ~6 s trial
+    teleport_prepare: bool = setting(True, "batch mode: put the arm at the swing's start pose "
+                                     "rather than simulating the prepare move to it (the "
+                                     "graph mode moves the arm there)")
+    # the follower interpolates cubically; 20 Hz is within 0.1 mm of the node's 60 Hz and
+    # 3x cheaper
+    trajectory_point_rate: float = setting(20.0, "[Hz] batch mode: IK point rate of the "
+                                           "grasp's palm line", lo=0.0)
+    observe_at: str = setting("home", "where f_after is observed: home (the arm beside the "
+                              "table first) or grasp_end (the paper's: the hand still at the "
+                              "object; needs the self-filter)")
+    self_filter: bool = setting(False, "batch mode: mask the robot's own links in every "
+                                "frame, as range_features does")
+    behavior_signature: str = setting(GRASP_SIGNATURE, "the discovered primitive Phase II "
+                                      "executes, by its descriptor (select_primitive)")
 
     def __post_init__(self):
         if min(self.boxes, self.cylinders, self.spheres) < 0:
@@ -117,17 +127,19 @@ class Phase2Config:
 class TrialObjectConfig:
     """The small object of Phase I."""
 
-    shape: str = "box"
-    dimensions: tuple[float, ...] = (0.05, 0.05, 0.07)  # [m]
-    mass: float = 0.2  # [kg]
+    shape: str = setting("box", "shape of the Phase I object: box, cylinder or sphere")
+    dimensions: tuple[float, ...] = setting((0.05, 0.05, 0.07), "[m] its dimensions (box: x, "
+                                            "y, z; cylinder: diameter, height; sphere: "
+                                            "diameter)")
+    mass: float = setting(0.2, "[kg] its mass", lo=0.0)
 
 
 @dataclass(frozen=True)
 class CheckConfig:
     """Live /predict_effect checks on new objects (run: check / all)."""
 
-    count: int = 3
-    seed: int = 1000
+    count: int = setting(3, "new objects checked with /predict_effect", lo=0)
+    seed: int = setting(1000, "seed of the checked objects")
 
 
 @dataclass(frozen=True)
@@ -135,28 +147,41 @@ class ExplorerConfig:
     """The explorer node's parameters (`config/explorer.yaml`): which stages run, both
     phases' experiments, and where in the graph the services it calls live."""
 
-    run: str = "phase1"  # phase1 | phase2 | check, comma-separated; all | idle
-    operator_mode: bool = False  # hardware: an operator places every object
-    exit_when_done: bool = True
-    output_dir: str = "affordance_output/explorer"
-    trial_limit: int = 0  # only the first N trials (0 = all)
+    run: str = setting("phase1", "stages to run: phase1 | phase2 | check, comma-separated; "
+                       "all | idle (serve nothing, wait)")
+    operator_mode: bool = setting(False, "hardware: no sim services, an operator places every "
+                                  "object and calls ~/object_placed before each trial")
+    exit_when_done: bool = setting(True, "shut the node down when the run is done")
+    output_dir: str = setting("affordance_output/explorer", "folder of the run's outputs "
+                              "(phase1_trials.jsonl, append-only, resumable)")
+    trial_limit: int = setting(0, "only the first N trials (0 = all)", lo=0)
     phase1: Phase1Config = field(default_factory=Phase1Config)
     phase2: Phase2Config = field(default_factory=Phase2Config)
-    perception_timeout: float = 10.0  # [s wall] for a /perception/objects frame
-    train_after_phase2: bool = True
+    perception_timeout: float = setting(10.0, "[s wall] wait for a /perception/objects frame",
+                                        lo=0.0)
+    train_after_phase2: bool = setting(True, "call the learner's ~/train when Phase II is "
+                                       "done")
     check: CheckConfig = field(default_factory=CheckConfig)
     trial_object: TrialObjectConfig = field(default_factory=TrialObjectConfig)
-    object_spot: tuple[float, float] = (0.65, 0.0)  # [m] x, y of the trial spot
-    settle_time: float = 0.3  # [s wall] after spawning the Phase I object
-    action_timeout: float = 60.0  # [s wall] per execution
-    service_timeout: float = 10.0  # [s wall]
-    discovery_timeout: float = 300.0  # [s wall] discovery + report, learning
-    sim_bridge: str = "/sim_bridge"
-    tactile_reset_service: str = "/tactile_preprocessor/reset"
-    discovery_service: str = "/primitive_discovery/run_discovery"
-    behavior_action: str = "/motion_controller/execute_behavior"
-    learner_train_service: str = "/affordance_learner/train"
-    categorize_service: str = "/affordance_learner/categorize_effect"
+    object_spot: tuple[float, float] = setting((0.65, 0.0), "[m] x, y of the fixed reachable "
+                                               "trial spot (robot base frame)")
+    settle_time: float = setting(0.3, "[s wall] after spawning the Phase I object, before the "
+                                 "swing", lo=0.0)
+    action_timeout: float = setting(60.0, "[s wall] per execution", lo=0.0)
+    service_timeout: float = setting(10.0, "[s wall] per service call", lo=0.0)
+    discovery_timeout: float = setting(300.0, "[s wall] discovery + report, learning", lo=0.0)
+    sim_bridge: str = setting("/sim_bridge", "prefix of the sim-only services (~/reset, "
+                              "~/spawn_object)")
+    tactile_reset_service: str = setting("/tactile_preprocessor/reset", "touch perception's "
+                                         "reset service (std_srvs/Trigger)")
+    discovery_service: str = setting("/primitive_discovery/run_discovery", "Phase I discovery "
+                                     "service")
+    behavior_action: str = setting("/motion_controller/execute_behavior", "ExecuteBehavior "
+                                   "action server")
+    learner_train_service: str = setting("/affordance_learner/train", "the learner's train "
+                                         "service")
+    categorize_service: str = setting("/affordance_learner/categorize_effect", "the learner's "
+                                      "categorize_effect service")
 
     def __post_init__(self):
         unknown = [m for m in self.stages if m not in EXPLORER_STAGES]

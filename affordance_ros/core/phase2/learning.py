@@ -27,6 +27,7 @@ import numpy as np
 import sklearn
 from sklearn.metrics import accuracy_score, balanced_accuracy_score, confusion_matrix
 
+from affordance_ros.core.common.config import setting
 from affordance_ros.core.phase2.dataset import SHAPES, RelationDataset
 from affordance_ros.core.phase2.effects import (
     ChannelEffectClustering,
@@ -43,36 +44,50 @@ from affordance_ros.core.phase2.predictor import EffectPredictor, perfect_featur
 class LearningConfig:
     """Learning-stage settings (`config/affordance_learner.yaml` uses the same names)."""
 
-    seed: int = 0
+    seed: int = setting(0, "seed of clustering, splits and the predictor's search")
     # Algorithm 2
-    channels: tuple[str, ...] = CHANNEL_ORDER  # effect channels clustered (e.g. without shape)
-    k_max: int = 5
-    n_opt: int = 5
-    accuracy_threshold: float = 0.75  # balanced accuracy, one-vs-rest
-    check_folds: int = 3
-    check_max_samples: int = 1000
-    check_C: float = 10.0
-    min_category_size: int = 10
-    ignore_vanished: bool = True  # position/shape effects of a vanished object form one group
+    channels: tuple[str, ...] = setting(CHANNEL_ORDER, "effect channels Algorithm 2 clusters, "
+                                        "distinct names out of visibility, tactile, position, "
+                                        "shape (e.g. without shape)")
+    k_max: int = setting(5, "Algorithm 2: X-means upper bound of categories per channel", lo=1)
+    n_opt: int = setting(5, "Algorithm 2: X-means runs per channel and k_max", lo=1)
+    accuracy_threshold: float = setting(0.75, "one-vs-rest balanced accuracy a category needs "
+                                        "(in (0, 1])", lo=0.0, hi=1.0)
+    check_folds: int = setting(3, "cross-validation folds of the predictability checks", lo=2)
+    check_max_samples: int = setting(1000, "stratified subsample for the predictability "
+                                     "checks", lo=1)
+    check_C: float = setting(10.0, "SVM C of the predictability checks", lo=0.0)
+    min_category_size: int = setting(10, "smaller effect categories are discarded", lo=0)
+    ignore_vanished: bool = setting(True, "position/shape effects of a vanished object form "
+                                    "one 'absent' group")
     # effect predictor
-    n_train: int = 2200
-    n_test: int = 600
-    balance: str = "class_weight"  # or "subsample"
-    search: str = "coarse_to_fine"  # or "grid", "halving"
-    search_folds: int = 5
-    n_jobs: int = 2
-    calibrate: bool = True
-    perfect_baseline: bool = True  # also train on ground-truth shape, dimensions and pose
-    learning_curve: tuple[int, ...] = (100, 200, 400, 800, 1200, 1600, 2200)
-    # further balanced splits the held-out accuracy is measured on as well (each with its own
-    # search; not part of the learning stage): one split's test set is limited by the
-    # smallest category, so its figure alone can move by 10+ points at small sizes
-    resplits: int = 3
+    n_train: int = setting(2200, "training instances (balanced; paper: 2200)", lo=2)
+    n_test: int = setting(600, "held-out test instances (balanced; paper: 600)", lo=0)
+    balance: str = setting("class_weight", "class balance: class_weight or subsample (every "
+                           "category cut to the smallest)")
+    search: str = setting("coarse_to_fine", "SVM (C, gamma) search: coarse_to_fine, grid or "
+                          "halving")
+    search_folds: int = setting(5, "cross-validation folds of the (C, gamma) search", lo=2)
+    n_jobs: int = setting(2, "scikit-learn worker processes")
+    calibrate: bool = setting(True, "temperature-scaled softmax probabilities")
+    perfect_baseline: bool = setting(True, "also train on ground-truth shape, dimensions and "
+                                     "pose (the paper's perfect object information)")
+    learning_curve: tuple[int, ...] = setting((100, 200, 400, 800, 1200, 1600, 2200),
+                                              "training-set sizes of the learning curve")
+    # each resplit has its own search and is not part of the learning stage: one split's
+    # test set is limited by the smallest category, so its figure alone can move by 10+
+    # points at small sizes
+    resplits: int = setting(3, "further balanced splits the held-out accuracy is measured on",
+                            lo=0)
     # suggested names (LabelRules)
-    visibility_drop: float = -0.5
-    tactile_rise: float = 0.05
-    tactile_drop: float = -0.05
-    position_change: float = 0.03
+    visibility_drop: float = setting(-0.5, "category naming: visibility effect below this = "
+                                     "disappeared")
+    tactile_rise: float = setting(0.05, "category naming: tactile effect above this = "
+                                  "grasped")
+    tactile_drop: float = setting(-0.05, "category naming: tactile effect below this = "
+                                  "released")
+    position_change: float = setting(0.03, "[m] category naming: a position effect larger "
+                                     "than this = moved (pushed)", lo=0.0)
 
     def __post_init__(self):
         object.__setattr__(self, "channels", tuple(self.channels))  # frozen: YAML gives lists
