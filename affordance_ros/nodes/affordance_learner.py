@@ -50,21 +50,44 @@ from affordance_ros.core.phase2.learning import (
     write_reports,
 )
 from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
-from affordance_ros.nodes.common import declare_config, latched_qos, run_node, stream_qos
+from affordance_ros.nodes.common import (
+    LiveParameters,
+    declare_config,
+    declare_setting,
+    latched_qos,
+    non_negative,
+    run_node,
+    stream_qos,
+)
 
 
 class AffordanceLearner(Node):
     def __init__(self):
         super().__init__("affordance_learner")
-        p = self.declare_parameter
-        self.model_path = p("model_path", "").value
-        self.dataset_path = p("dataset_path", "").value
-        self.model_output_path = p("model_output_path", "").value
-        self.report_dir = p("report_dir", "").value
-        self.relation_log_path = p("relation_log_path", "").value
-        self.train_behavior = p("behavior", "").value
-        self.perception_timeout = float(p("perception_timeout", 2.0).value)
+        def p(name, default, description, read_only=True, **bounds):
+            return declare_setting(self, name, default, description, read_only=read_only,
+                                   **bounds)
+
+        self.model_path = p("model_path", "", ".npz effect model to load at start ('' = none "
+                            "until ~/train)")
+        self.dataset_path = p("dataset_path", "", "relation-instance JSON Lines for ~/train "
+                              "('' = the /relation_instances received)")
+        self.model_output_path = p("model_output_path", "", "where ~/train saves the new "
+                                   "model ('' = keep it in memory only)")
+        self.report_dir = p("report_dir", "", "Table II/III, confusion matrix and learning "
+                            "curve of ~/train ('' = none)")
+        self.relation_log_path = p("relation_log_path", "", "append the received "
+                                   "/relation_instances here ('' = memory only)")
+        self.train_behavior = p("behavior", "", "behaviour to learn ('' = the only one in the "
+                                "data)")
+        self.perception_timeout = float(p(
+            "perception_timeout", 2.0, "[s wall] an older /perception/objects frame counts as "
+            "'no object in view' for /predict_effect (0 = any age)", read_only=False, lo=0.0))
         self.learning = declare_config(self, LearningConfig, prefix="learning.")
+        self.live = LiveParameters(self)
+        # a float attribute swap: atomic for the executor's threads
+        self.live.parameter("perception_timeout", self.perception_timeout,
+                            non_negative, lambda v: setattr(self, "perception_timeout", v))
 
         self.model: EffectModel | None = None
         self.objects: ObjectArray | None = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import math
 import signal
 import threading
 import time
@@ -172,6 +173,21 @@ def _declare_fields(node, config_cls, prefix: str) -> dict:
                 name, list(default) if isinstance(default, tuple) else default,
                 descriptor).value
     return values
+
+
+def non_negative(value) -> float:
+    """The check of a live number parameter that must be finite and >= 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value < 0:
+        raise ValueError(f"must be a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def non_negative_int(value) -> int:
+    """The check of a live integer parameter that must be >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"must be an integer >= 0, got {value!r}")
+    return value
 
 
 class LiveParameters:

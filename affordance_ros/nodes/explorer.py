@@ -70,6 +70,7 @@ from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
     ACK_TIMEOUT,
     declare_config,
+    declare_setting,
     latched_qos,
     run_node,
     sleep_wall,
@@ -90,7 +91,9 @@ class Explorer(Node):
     def __init__(self):
         super().__init__("explorer")
         # phase2.preset (quick | default | paper) is not a field: it sets the three counts
-        preset = self.declare_parameter("phase2.preset", "").value
+        preset = declare_setting(self, "phase2.preset", "", "sets the three object counts: "
+                                 "quick (150/30/30), default (600/120/120), paper "
+                                 "(2000/400/400); '' = the counts given")
         cfg = declare_config(self, ExplorerConfig)
         if preset:
             cfg = replace(cfg, phase2=Phase2Config.from_dict(

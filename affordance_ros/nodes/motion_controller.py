@@ -51,7 +51,9 @@ from affordance_ros.core.motion.swing_hand import Direction
 from affordance_ros.core.perception.tactile import TouchSample, TouchState
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.nodes.common import (
+    LiveParameters,
     declare_config,
+    declare_setting,
     latched_qos,
     run_node,
     sec_to_stamp,
@@ -77,8 +79,9 @@ class Execution:
     """The goal in flight: its plan, its reflex and its clock."""
 
     def __init__(self, execution_id: int, plan, reflex: GraspReflex, start: float, handle,
-                 parameters=()):
+                 parameters=(), config: MotionConfig | None = None):
         self.id = execution_id
+        self.config = config or MotionConfig()  # the settings it was planned with
         self.parameters = [float(v) for v in parameters]  # as in the goal
         self.plan = plan
         self.reflex = reflex
@@ -99,22 +102,37 @@ class MotionController(Node):
     def __init__(self):
         super().__init__("motion_controller")
         self.config = declare_config(self, MotionConfig)
-        p = self.declare_parameter
-        urdf_file = p("urdf_file", "").value  # "" = the simulated cell's generated URDF
-        self.feedback_rate = float(p("feedback_rate", 20.0).value)
-        self.base_frame = p("base_frame", "base_link").value
-        self.joint_state_timeout = float(p("joint_state_timeout", 10.0).value)  # [s wall]
-        self.start_lead = float(p("start_lead", 0.1).value)  # [s] trajectory stamp - now
-        # A hand this closed at the start of a towards-self primitive holds something.
-        self.holding_closure = float(p("holding_closure", 0.2).value)
-        # Control inputs keep only the newest few samples: a controller that falls behind (a
-        # loaded machine) then acts on fresh touch and joints instead of working through a
-        # backlog. Deep queues here delayed the reflex by 0.3-1 s and lost slow grasps.
-        input_depth = int(p("input_qos_depth", 5).value)
-        # Outputs are recorded: a reliable keep-last writer drops the oldest samples a slow
-        # reader has not acknowledged, so it keeps ~4 s of 240 Hz hand states.
-        output_depth = int(p("qos_depth", 1000).value)
-        primitives_file = p("primitives_file", "").value
+        self.live = LiveParameters(self)
+        # read when a goal is planned: a change applies from the next goal on
+        self.live.config(self.config, lambda c: setattr(self, "config", c))
+
+        def p(name, default, description, **bounds):
+            return declare_setting(self, name, default, description, **bounds)
+
+        urdf_file = p("urdf_file", "", "URDF of the arm's kinematics; '' = the simulated "
+                      "cell's generated URDF")
+        self.feedback_rate = float(p("feedback_rate", 20.0, "[Hz] action feedback and phase "
+                                     "events tick (ROS clock)", lo=0.0))
+        self.base_frame = p("base_frame", "base_link", "frame of /hand/state")
+        self.joint_state_timeout = float(p("joint_state_timeout", 10.0, "[s wall] a goal "
+                                           "fails without /joint_states this long", lo=0.0))
+        self.start_lead = float(p("start_lead", 0.1, "[s] first trajectory stamp minus now",
+                                  lo=0.0))
+        self.holding_closure = float(p("holding_closure", 0.2, "a hand this closed at the start "
+                                       "of a towards-self primitive holds something",
+                                       lo=0.0, hi=1.0))
+        # A controller that falls behind (a loaded machine) then acts on fresh touch and
+        # joints instead of working through a backlog. Deep queues here delayed the reflex by
+        # 0.3-1 s and lost slow grasps.
+        input_depth = int(p("input_qos_depth", 5, "keep-last depth of the control inputs "
+                            "(/joint_states, /tactile/signal): only the newest few samples",
+                            lo=1, hi=100000))
+        # A reliable keep-last writer drops the oldest samples a slow reader has not
+        # acknowledged.
+        output_depth = int(p("qos_depth", 1000, "keep-last depth of the recorded outputs: ~4 s "
+                             "of 240 Hz hand states", lo=1, hi=100000))
+        primitives_file = p("primitives_file", "", "primitives.json to execute by name at "
+                            "start ('' = wait for /behaviors/primitives)")
         self.kinematics = (ArmKinematics(urdf_file) if urdf_file
                            else ArmKinematics.from_sim_config(SimCellConfig()))
 
@@ -209,9 +227,9 @@ class MotionController(Node):
                     and ex.plan.direction_at(ex.rel(t)) == Direction.TOWARDS_OBJECT)
             if stop:
                 t_stop = ex.rel(t)
-                ex.plan = ex.plan.stopped_at(t_stop, self.config.touch_stop_hold,
-                                             self.config.touch_stop_decel,
-                                             self.config.trajectory_point_rate)
+                ex.plan = ex.plan.stopped_at(t_stop, ex.config.touch_stop_hold,
+                                             ex.config.touch_stop_decel,
+                                             ex.config.trajectory_point_rate)
         # Setpoints go out when they change (the hand holds its last target): an open or
         # settled hand costs the graph nothing, which a loaded 2-core machine needs.
         if not np.array_equal(targets, ex.sent_targets):
@@ -275,13 +293,14 @@ class MotionController(Node):
             result.success, result.summary = False, reason
             return result
 
+        config = self.config  # this goal's settings, whatever changes while it runs
         if not await self.wait_for_joint_states():
             return fail(f"no /joint_states within {self.joint_state_timeout:.0f} s")
         if self.execution is not None:  # accepted while idle, another one started meanwhile
             return fail("another behaviour is executing")
         try:
             plan, holding = plan_request(request_from_goal(goal), self.primitives,
-                                         self.kinematics, self.config, self.q_arm,
+                                         self.kinematics, config, self.q_arm,
                                          self.q_hand, self.holding_closure)
         except (GoalError, PlanningError) as exc:
             return fail(str(exc))
@@ -296,9 +315,9 @@ class MotionController(Node):
         # then start a little in the future so the bridge and this node share the start time.
         await self.sleep_wall(0.02)
         start = self.now() + self.start_lead
-        reflex = GraspReflex(self.config)
+        reflex = GraspReflex(config)
         reflex.reset(plan.hand_clenched, disable_time, start_time=start, holding=holding)
-        ex = Execution(execution_id, plan, reflex, start, handle, params)
+        ex = Execution(execution_id, plan, reflex, start, handle, params, config)
         with self.lock:
             self.execution = ex
         ex.sent_targets = reflex.targets

@@ -39,8 +39,11 @@ from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
 from affordance_ros.core.phase1.exploration import Phase1Config, dataset_header, load_phase1_dataset
 from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
 from affordance_ros.nodes.common import (
+    LiveParameters,
     declare_config,
+    declare_setting,
     latched_qos,
+    non_negative_int,
     run_node,
     stream_qos,
 )
@@ -51,15 +54,34 @@ class PrimitiveDiscovery(Node):
     def __init__(self):
         super().__init__("primitive_discovery")
         self.discovery_config = declare_config(self, DiscoveryConfig)
-        p = self.declare_parameter
-        self.output_dir = Path(p("output_dir", "affordance_output/phase1").value)
-        self.primitives_file = p("primitives_file", "").value
-        self.discover_every = int(p("discover_every", 0).value)  # 0 = only on request
-        self.write_report = bool(p("write_report", True).value)
-        behaviors = tuple(p("parent_behaviors", ["swing_hand"]).value)
+        def p(name, default, description, read_only=True, **bounds):
+            return declare_setting(self, name, default, description, read_only=read_only,
+                                   **bounds)
+
+        self.output_dir = Path(p("output_dir", "affordance_output/phase1", "executions.jsonl "
+                                 "(append-only), primitives.json, table_i.md/.csv, "
+                                 "figure5_*.png go here"))
+        self.primitives_file = p("primitives_file", "", "publish these primitives at start "
+                                 "('' = none until discovery)")
+        self.discover_every = int(p("discover_every", 0, "also discover after every N stored "
+                                    "executions (0 = on request only)", read_only=False,
+                                    lo=0))
+        self.write_report = bool(p("write_report", True, "write the Phase I report files "
+                                   "after each discovery", read_only=False))
+        behaviors = tuple(p("parent_behaviors", ("swing_hand",), "executions of these "
+                            "behaviours are discovery input"))
         self.assembler = ExecutionAssembler(
-            behaviors, buffer_seconds=float(p("buffer_seconds", 120.0).value),
-            finalize_timeout=float(p("finalize_timeout", 1.0).value))
+            behaviors, buffer_seconds=float(p("buffer_seconds", 120.0, "[s] touch samples "
+                                              "kept for assembling executions", lo=0.0)),
+            finalize_timeout=float(p("finalize_timeout", 1.0, "[s stream time] wait for late "
+                                     "samples after an execution ends", lo=0.0)))
+        self.live = LiveParameters(self)
+        self.live.config(self.discovery_config,
+                         lambda c: setattr(self, "discovery_config", c))
+        self.live.parameter("discover_every", self.discover_every, non_negative_int,
+                            lambda v: setattr(self, "discover_every", v))
+        self.live.parameter("write_report", self.write_report, bool,
+                            lambda v: setattr(self, "write_report", v))
 
         self.executions = []  # ExecutionSeries, resumed from the dataset + new ones
         self.writer = None

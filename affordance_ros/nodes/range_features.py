@@ -25,7 +25,6 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -41,8 +40,11 @@ from affordance_ros.core.perception.robot_self_filter import RobotSelfFilter
 from affordance_ros.core.perception.self_filter import SelfFilterConfig, URDFGeometryError
 from affordance_ros.core.perception.sync import JointStateHistory, StampSynchronizer
 from affordance_ros.nodes.common import (
+    LiveParameters,
     declare_config,
+    declare_setting,
     latched_qos,
+    non_negative,
     run_node,
     shutdown_logger,
     stamp_to_sec,
@@ -66,42 +68,52 @@ class RangeFeatures(Node):
     def __init__(self):
         super().__init__("range_features")
         config = declare_config(self, RangeFeaturesConfig)
-        p = self.declare_parameter
-        self.use_camera_pose = p("use_camera_pose", True).value
-        self.publish_debug = p("publish_debug_image", True).value
-        self.warn_period = float(p("warning_throttle_sec", 5.0).value)
-        queue = p("sync_queue_size", 10).value
+        def described(name, default, text, read_only=True, **bounds):
+            return declare_setting(self, name, default, text, read_only=read_only, **bounds)
 
-        def described(name, default, text):
-            return p(name, default, ParameterDescriptor(description=text)).value
-
+        self.use_camera_pose = described(
+            "use_camera_pose", True, "ROI in the world frame from the latched /camera/pose "
+            "(false: the camera-frame ROI and a fitted table plane)")
+        self.publish_debug = described(
+            "publish_debug_image", True, "publish /perception/debug_image (bgr8), only while "
+            "subscribed", read_only=False)
+        self.warn_period = float(described(
+            "warning_throttle_sec", 5.0, "[s] malformed or incomplete frames: one warning per "
+            "period", read_only=False, lo=0.0))
+        queue = described("sync_queue_size", 10, "incomplete depth/confidence/camera_info "
+                          "stamps kept for matching", lo=1)
         self_filter = described(
             "self_filter", True, "mask the robot's own links (URDF collision shapes posed by "
             "/joint_states, projected with camera_info and /camera/pose) before Algorithm 1")
         description = described(
             "robot_description", "", "URDF XML text or a URDF file path for the self-filter; "
             "'' = this package's urdf/cell.urdf")
-        filter_config = SelfFilterConfig(
-            padding=described("self_filter_padding", SelfFilterConfig.padding,
-                              "[m] link shapes inflated by this on every side"),
-            depth_margin=described("self_filter_depth_margin", SelfFilterConfig.depth_margin,
-                                   "[m] returns up to this far in front of an inflated link "
-                                   "still count as the link (depth noise)"))
+        filter_config = declare_config(self, SelfFilterConfig, prefix="self_filter_")
         self.js_tolerance = float(described(
             "joint_state_tolerance", 0.02, "[s] the /joint_states sample used for a frame "
-            "must be this close to the image stamp, else the frame is dropped"))
+            "must be this close to the image stamp, else the frame is dropped", lo=0.0))
         self.js_max_gap = float(described(
             "joint_state_max_gap", 0.1, "[s] an image stamp between two /joint_states at "
             "most this far apart gets their linear interpolation (else the nearest sample, "
-            "within joint_state_tolerance)"))
+            "within joint_state_tolerance)", lo=0.0))
         history = float(described("joint_state_history", 2.0,
-                                  "[s] of /joint_states kept for matching image stamps"))
+                                  "[s] of /joint_states kept for matching image stamps",
+                                  lo=0.0))
         self.drop_unfiltered = bool(described(
             "drop_unfiltered_frames", False, "true: drop the frames the self-filter cannot "
             "run on (no /joint_states at all, or no /camera/pose yet); false: publish them "
             "unfiltered (a camera-only graph)"))
         self.extractor = RangeFeatureExtractor(config)
         self.body = self._load_body(description, filter_config) if self_filter else None
+        # Callbacks and parameter changes share one executor thread: a change lands between
+        # two frames.
+        self.live = LiveParameters(self)
+        self.live.config(config, self._set_config)
+        self.live.config(filter_config, self._set_filter_config, prefix="self_filter_")
+        self.live.parameter("publish_debug_image", self.publish_debug, bool,
+                            lambda v: setattr(self, "publish_debug", v))
+        self.live.parameter("warning_throttle_sec", self.warn_period, non_negative,
+                            lambda v: setattr(self, "warn_period", v))
         self.joint_states = JointStateHistory(history, decode=_decode_joint_state)
         self.js_reader = None
         self.waiting = deque()  # frames newer than every joint state read so far
@@ -133,6 +145,13 @@ class RangeFeatures(Node):
             f"{'from /camera/pose' if self.use_camera_pose else 'not used'}, self-filter "
             + (f"on ({len(self.body.filter.shapes)} link shapes, padding "
                f"{filter_config.padding} m)" if self.body is not None else "off"))
+
+    def _set_config(self, config: RangeFeaturesConfig) -> None:
+        self.extractor = RangeFeatureExtractor(config)
+
+    def _set_filter_config(self, config: SelfFilterConfig) -> None:
+        if self.body is not None:
+            self.body.reconfigure(config)
 
     def _load_body(self, description: str, config: SelfFilterConfig):
         """RobotSelfFilter from the URDF, or None (error logged) when it cannot be used."""

@@ -27,7 +27,13 @@ from affordance_ros.core.recording import (
 )
 from affordance_ros.core.recording.config import RecorderConfig
 from affordance_ros.nodes.bag_io import MessageTypeError, message_class, qos_from_rclpy, qos_request
-from affordance_ros.nodes.common import SetupError, declare_config, run_node, shutdown_logger
+from affordance_ros.nodes.common import (
+    LiveParameters,
+    SetupError,
+    declare_config,
+    run_node,
+    shutdown_logger,
+)
 
 
 class SessionRecorder(Node):
@@ -64,8 +70,19 @@ class SessionRecorder(Node):
         self.create_timer(cfg.discovery_period, self.discover)
         # finish chunks while messages stop coming, so a crash loses at most chunk_interval
         self.create_timer(cfg.chunk_interval, self.writer.flush)
-        if cfg.status_period > 0:
-            self.create_timer(cfg.status_period, self.log_status)
+        self.status_timer = None
+        self._set_status(cfg)
+        self.live = LiveParameters(self)
+        self.live.config(cfg, self._set_status)
+
+    def _set_status(self, config: RecorderConfig) -> None:
+        """The progress line every status_period seconds (0 = silent), from now on."""
+        if self.status_timer is not None:
+            self.destroy_timer(self.status_timer)
+            self.status_timer = None
+        self.config = config
+        if config.status_period > 0:
+            self.status_timer = self.create_timer(config.status_period, self.log_status)
 
     # -- discovery --------------------------------------------------------------------------
     def discover(self) -> None:

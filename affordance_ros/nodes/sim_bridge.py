@@ -38,7 +38,10 @@ from affordance_ros.core.common.pacing import Pacer
 from affordance_ros.core.sim import SimCell, SimCellConfig
 from affordance_ros.core.sim.lockstep import StreamSchedule
 from affordance_ros.nodes.common import (
+    LiveParameters,
+    declare_setting,
     latched_qos,
+    non_negative,
     run_node,
     sec_to_stamp,
     stamp_to_sec,
@@ -50,27 +53,53 @@ from affordance_ros.nodes.conversions import array_to_image, intrinsics_to_camer
 class SimBridge(Node):
     def __init__(self):
         super().__init__("sim_bridge")
-        p = self.declare_parameter
-        config_file = p("sim_config_file", "").value
-        seed = p("seed", 0).value
-        self.real_time_factor = float(p("real_time_factor", 1.0).value)
+        def p(name, default, description, read_only=True, **bounds):
+            return declare_setting(self, name, default, description, read_only=read_only,
+                                   **bounds)
+
+        config_file = p("sim_config_file", "", "SimCellConfig YAML; '' = built-in defaults "
+                        "(= config/sim_cell.yaml)")
+        seed = p("seed", 0, "seeds objects, camera noise and IK restarts")
+        self.real_time_factor = float(p(
+            "real_time_factor", 1.0, "sim time per wall time: 1 = wall-clock pace, 10 = 10x "
+            "faster, 0 = as fast as possible", read_only=False, lo=0.0))
         rates = {
-            "clock": p("clock_rate", 100.0).value,
-            "joint_states": p("joint_state_rate", 240.0).value,
-            "tactile": p("tactile_rate", 240.0).value,
-            "camera": p("camera_rate", 2.0).value,
+            "clock": p("clock_rate", 100.0, "[Hz of sim time] /clock; every use_sim_time node "
+                       "takes each one; 0 = off", lo=0.0),
+            "joint_states": p("joint_state_rate", 240.0, "[Hz] /joint_states; 0 = off",
+                              lo=0.0),
+            "tactile": p("tactile_rate", 240.0, "[Hz] /tactile/contacts; 0 = off", lo=0.0),
+            "camera": p("camera_rate", 2.0, "[Hz] depth + confidence + camera_info (one "
+                        "stamp); 0 = off", lo=0.0),
         }
-        self.camera_noise = p("camera_noise", True).value
-        self.render_without_subscribers = p("render_without_subscribers", False).value
-        self.hand_max_velocity = float(p("hand_max_velocity", 6.0).value)  # 0 = sim config
-        self.world_frame = p("world_frame", "world").value
-        self.status_period = float(p("status_period", 10.0).value)  # [s wall] 0 = silent
-        depth = p("qos_depth", 1000).value
+        self.camera_noise = p("camera_noise", True, "~1 cm depth noise of the SR-4000",
+                              read_only=False)
+        self.render_without_subscribers = p(
+            "render_without_subscribers", False, "render camera frames nobody subscribed to "
+            "(benchmarks only)", read_only=False)
+        self.hand_max_velocity = float(p(
+            "hand_max_velocity", 6.0, "[rad/s] finger servo limit (0 = the sim config's); "
+            "the controller ramps its own setpoints", lo=0.0))
+        self.world_frame = p("world_frame", "world", "frame of /camera/pose")
+        self.status_period = float(p("status_period", 10.0, "[s wall] progress log line; "
+                                     "0 = silent", read_only=False, lo=0.0))
+        self.status_due = time.monotonic() + self.status_period
+        depth = p("qos_depth", 1000, "keep-last depth of the reliable stream writers: ~4 s of "
+                  "240 Hz a slow recorder may lag", lo=1, hi=100000)
 
         config = SimCellConfig.from_yaml(config_file) if config_file else SimCellConfig()
         self.cell = SimCell(config, seed=seed)
         self.schedule = StreamSchedule(rates, start_time=self.cell.time)
         self.pacer = Pacer(self.real_time_factor, start=self.cell.time)
+        self.live = LiveParameters(self)
+        self.live.parameter("real_time_factor", self.real_time_factor,
+                            non_negative, self._set_real_time_factor)
+        self.live.parameter("camera_noise", self.camera_noise, bool,
+                            lambda v: setattr(self, "camera_noise", v))
+        self.live.parameter("render_without_subscribers", self.render_without_subscribers,
+                            bool, lambda v: setattr(self, "render_without_subscribers", v))
+        self.live.parameter("status_period", self.status_period,
+                            non_negative, self._set_status_period)
 
         qos = stream_qos(depth)
         # 240 Hz: a keep-last 10 writer drops ticks a reader (a recorder) is 40 ms late for
@@ -110,7 +139,6 @@ class SimBridge(Node):
         thread (see module docstring) and take self.lock, so they land between steps."""
         publish = {"clock": self.publish_clock, "joint_states": self.publish_joint_states,
                    "tactile": self.publish_tactile, "camera": self.publish_camera}
-        status_due = time.monotonic() + self.status_period
         while rclpy.ok(context=self.context):
             if self.paused:
                 time.sleep(0.05)
@@ -128,11 +156,22 @@ class SimBridge(Node):
             wait = self.pacer.wait_time(t)
             if wait > 0:
                 time.sleep(wait)
-            if self.status_period > 0 and time.monotonic() > status_due:
-                status_due += self.status_period
+            if self.status_period > 0 and time.monotonic() > self.status_due:
+                self.status_due += self.status_period
                 self.get_logger().info(
                     f"sim time {t:.1f} s, real-time factor {self.pacer.achieved(t):.1f}, "
                     f"{self.frames} camera frames, {self.refused} commands refused")
+
+    def _set_real_time_factor(self, rate: float) -> None:
+        # One new Pacer, swapped in whole: the loop paces outside the lock and must never see
+        # the new rate with the old origin (a long sleep).
+        with self.lock:
+            self.real_time_factor = rate
+            self.pacer = Pacer(rate, start=self.cell.time)
+
+    def _set_status_period(self, period: float) -> None:
+        self.status_due = time.monotonic() + period  # first line one period from now
+        self.status_period = period
 
     # ------------------------------------------------------------------ streams
     def publish_clock(self, t: float) -> None:

@@ -40,7 +40,9 @@ from affordance_ros.core.drivers.standin import (
     zone_names,
 )
 from affordance_ros.nodes.common import (
+    LiveParameters,
     declare_config,
+    declare_setting,
     latched_qos,
     run_node,
     stamp_to_sec,
@@ -64,15 +66,31 @@ class StandinDriver(Node):
     def __init__(self):
         super().__init__("standin_driver")
         self.config = declare_config(self, StandinConfig)
-        p = self.declare_parameter
-        rates = {"joint_states": p("joint_state_rate", 100.0).value,
-                 "tactile": p("tactile_rate", 100.0).value,
-                 "camera": p("camera_rate", 2.0).value}
-        self.camera_noise = p("camera_noise", True).value
-        self.render_without_subscribers = p("render_without_subscribers", False).value
-        self.world_frame = p("world_frame", "world").value
-        urdf_file = p("urdf_file", "").value  # "" = installed urdf/cell.urdf; "none" = no limits
-        depth = p("qos_depth", 1000).value
+        def p(name, default, description, read_only=True, **bounds):
+            return declare_setting(self, name, default, description, read_only=read_only,
+                                   **bounds)
+
+        rates = {"joint_states": p("joint_state_rate", 100.0, "[Hz] /joint_states; 0 = off",
+                                   lo=0.0),
+                 "tactile": p("tactile_rate", 100.0, "[Hz] /tactile/contacts; 0 = off",
+                              lo=0.0),
+                 "camera": p("camera_rate", 2.0, "[Hz] depth + confidence + camera_info (one "
+                             "stamp); 0 = off", lo=0.0)}
+        self.camera_noise = p("camera_noise", True, "~1 cm depth noise like the SR-4000",
+                              read_only=False)
+        self.render_without_subscribers = p(
+            "render_without_subscribers", False, "render camera frames nobody subscribed to "
+            "(benchmarks only)", read_only=False)
+        self.world_frame = p("world_frame", "world", "frame of /camera/pose")
+        urdf_file = p("urdf_file", "", "URDF of the joint limits; '' = installed "
+                      "urdf/cell.urdf, 'none' = no limits")
+        depth = p("qos_depth", 1000, "keep-last depth of the reliable stream writers: ~4 s of "
+                  "240 Hz a slow recorder may lag", lo=1, hi=100000)
+        self.live = LiveParameters(self)
+        self.live.parameter("camera_noise", self.camera_noise, bool,
+                            lambda v: setattr(self, "camera_noise", v))
+        self.live.parameter("render_without_subscribers", self.render_without_subscribers,
+                            bool, lambda v: setattr(self, "render_without_subscribers", v))
 
         limits = None
         if urdf_file != "none":
