@@ -263,6 +263,19 @@ class _LiveTarget:
         return config_from_dict(type(base), data)
 
 
+def reject_unknown_parameters(node) -> None:
+    """A parameter given to the node (params file, -p, launch) that it does not declare is a
+    typo or a setting from another version: rclpy would ignore it silently, so the node
+    stops with its name (SetupError) instead."""
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    unknown = sorted(n for n in overrides if not node.has_parameter(n))
+    if unknown:
+        node.get_logger().fatal(
+            f"unknown parameter(s) {unknown}: not declared by this node (see `ros2 param "
+            f"list` / config/{node.get_name()}.yaml)")
+        raise SetupError(f"unknown parameters {unknown}")
+
+
 def _shut_down_within(seconds: float) -> bool:
     """True once the default context is shut down (rclpy's signal handler does it from its
     own thread, so a moment after the signal), False if it is still up after `seconds`."""
@@ -316,6 +329,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     code = 0
     try:
         node = node_factory()
+        reject_unknown_parameters(node)
         spin(node)
     except SetupError:  # logged where it was raised: exit 1 without a traceback
         code = 1

@@ -227,3 +227,12 @@ def test_standin_driver_parameters(launch, probe):
     _refused(client, "camera_noise", 1)  # a bool parameter: rclpy refuses the type
     _applied(client, node, "camera_noise", False)
     _logged(probe, node, "parameters changed: camera_noise=False")
+
+
+def test_an_unknown_parameter_stops_the_node_with_its_name(launch):
+    """A typo in a parameter file or a -p override is not ignored silently."""
+    node = launch("tactile_preprocessor", parameters={"treshold": 0.1})
+    code = node.wait(timeout=30.0, check=False)
+    assert code == 1
+    out = node.output()
+    assert "unknown parameter(s) ['treshold']" in out and "Traceback" not in out, out
