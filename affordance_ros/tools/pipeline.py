@@ -137,9 +137,9 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     "model_output_path": str(dirs["phase2"] / "model.npz"),
                     "report_dir": str(dirs["phase2"]), "learning.seed": seed,
                     **{f"learning.{k}": v for k, v in p.get("learning", {}).items()}})
-                time.sleep(2.0)
-                for n in nodes:
-                    n.assert_alive()
+                # Phase I's first execution must be in the recording (offline learning
+                # replays it): wait until the recorder subscribes to its streams.
+                wait_recorded(domain, RECORDED_BEFORE_PHASE1, nodes)
 
             if sum(p["p1_batch"]):
                 with Stage("Phase I batch (paper size)", timings):
@@ -224,6 +224,26 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
         log("node shutdown problems:\n" + "\n".join(problems))
         return 1
     return 0
+
+
+RECORDED_BEFORE_PHASE1 = ("/tactile/signal", "/hand/state", "/behaviors/events", "/joint_states")
+
+
+def wait_recorded(domain: int, topics, nodes, timeout: float = 60.0) -> None:
+    """Until session_recorder has a subscription on every topic (it subscribes once it sees
+    a publisher), checking that no node died meanwhile."""
+    with GraphProbe(domain, name="pipeline") as probe:
+        def recorded(topic):
+            return any(i.node_name == "session_recorder"
+                       for i in probe.node.get_subscriptions_info_by_topic(topic))
+
+        def ready():
+            for n in nodes:
+                n.assert_alive()
+            return all(recorded(t) for t in topics)
+
+        probe.wait_until(ready, timeout, f"session_recorder subscribed to {', '.join(topics)}")
+        probe.spin_for(0.5)  # its readers match the writers a moment after
 
 
 def call_service(domain: int, srv_type, name: str, request, timeout: float,
