@@ -188,8 +188,11 @@ async def phase2_trial(cell: TrialCell, trial, grasp, config,
             "status_before": truth0["status"], "status_after": truth1["status"],
             "object_displacement": [round(float(v), 4) for v in
                                     np.asarray(truth1["position"], float) - p0],
+            # where the grasp left the object (the hand still at it, before `home`)
             "object_displacement_grasp_end": [round(float(v), 4) for v in
-                                              np.asarray(truth_grasp["position"], float) - p0]})
+                                              np.asarray(truth_grasp["position"], float) - p0],
+            "status_grasp_end": truth_grasp["status"]})
+    extra["touch_at_grasp_end"] = round(float(grasp_outcome.touch), 4)
     if truth0 is not None:  # the settled pose, where the cell knows it
         pose0 = [*truth0["position"], *truth0["orientation"]]
     known = pose0 is not None
@@ -292,7 +295,8 @@ class SimTrialCell:
         self.last_touch = float(rec.convolved[-1])
         details.update({"reflex_triggered": rec.trigger_time is not None,
                         "stopped_on_touch": rec.plan is not plan,  # reach ended on touch ON
-                        "touch_segments": [s.state.name for s in rec.touch_segments()]})
+                        "touch_segments": [s.state.name for s in rec.touch_segments()],
+                        "tactile_contact": bool(rec.contacts.any())})
         summary = "grasped" if hand_closure(self.cell.joint_state().positions[7:]) > 0.2 \
             else "hand open"
         return Outcome(summary, self.last_touch, details)
