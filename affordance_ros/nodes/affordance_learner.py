@@ -300,6 +300,12 @@ def _spin(node) -> None:
         executor.spin()
     finally:
         executor.shutdown()
+        # rclpy 7.1's Executor.shutdown does not wait for the callbacks still running in
+        # MultiThreadedExecutor's thread pool: without this wait the node is destroyed under
+        # them ("The following exception was never retrieved: cannot use Destroyable ...").
+        pool = getattr(executor, "_executor", None)
+        if pool is not None:
+            pool.shutdown(wait=True)
 
 
 def main(args=None) -> int:
