@@ -306,6 +306,9 @@ def _spin(node) -> None:
         pool = getattr(executor, "_executor", None)
         if pool is not None:
             pool.shutdown(wait=True)
+        for task in getattr(executor, "_futures", ()):
+            if task.done():
+                task.exception()  # a callback cut short by the shutdown: nothing to report
 
 
 def main(args=None) -> int:
