@@ -34,8 +34,11 @@ def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir)
     from affordance_ros.nodes.common import stream_qos
 
     config = share_dir / "config"
+    # Half real time: the reflex loop (sim_bridge -> tactile_preprocessor -> motion_controller
+    # -> sim_bridge) must close within a few physics steps of sim time; at 1x a loaded machine
+    # delayed it enough to miss the slow grasp.
     launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
-           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
+           parameters={"real_time_factor": 0.5, "camera_rate": 0.0, "status_period": 0.0})
     launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
            parameters=SIM_TIME)
     controller = launch("motion_controller", params_files=[config / "motion_controller.yaml"],

@@ -112,7 +112,9 @@ def test_recording_of_a_live_sim_session_matches_the_wire(launch, probe, share_d
     clock = received["/clock"]
     probe.wait_until(lambda: len(clock) > 0, 10.0, "/clock")
     t0 = stamp_ns(clock[-1]) + 300_000_000      # window opens 0.3 s of sim time from now
-    probe.spin_for(4.0)
+    # ~3 s of sim time, however slowly a loaded machine runs the simulation
+    probe.wait_until(lambda: stamp_ns(clock[-1]) >= t0 + 3_300_000_000, 60.0,
+                     "3.3 s of sim time")
     t1 = stamp_ns(clock[-1]) - 300_000_000      # ... and closes 0.3 s before the latest tick
     probe.spin_for(1.0)
     rec.stop()  # SIGINT while everything still publishes
