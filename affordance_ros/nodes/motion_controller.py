@@ -47,7 +47,6 @@ from affordance_ros.core.motion.goals import (
     plan_request,
     validate_request,
 )
-from affordance_ros.core.motion.swing_hand import Direction
 from affordance_ros.core.perception.tactile import TouchSample, TouchState
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.nodes.common import (
@@ -224,13 +223,11 @@ class MotionController(Node):
             targets = ex.reflex.update(t, sample, self.q_hand)
             ex.last_touch = TouchState(msg.touch_state)
             # A primitive whose movement ends on touch (grasp): stop the arm where it is.
-            stop = (ex.plan.stop_touch_state >= 0 and msg.touch_state == ex.plan.stop_touch_state
-                    and ex.plan.direction_at(ex.rel(t)) == Direction.TOWARDS_OBJECT)
+            t_stop = ex.rel(t)
+            stopped = ex.plan.stop_on_touch(t_stop, msg.touch_state, ex.config)
+            stop = stopped is not None
             if stop:
-                t_stop = ex.rel(t)
-                ex.plan = ex.plan.stopped_at(t_stop, ex.config.touch_stop_hold,
-                                             ex.config.touch_stop_decel,
-                                             ex.config.trajectory_point_rate)
+                ex.plan = stopped
         # Setpoints go out when they change (the hand holds its last target): an open or
         # settled hand costs the graph nothing, which a loaded 2-core machine needs.
         if not np.array_equal(targets, ex.sent_targets):

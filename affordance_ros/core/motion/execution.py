@@ -21,7 +21,7 @@ from affordance_ros.core.cell.hand import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
 from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, hand_closure
 from affordance_ros.core.motion.primitives import plan_primitive
-from affordance_ros.core.motion.swing_hand import Direction, SwingHandPlan, plan_swing_hand
+from affordance_ros.core.motion.swing_hand import SwingHandPlan, plan_swing_hand
 from affordance_ros.core.perception.tactile import (
     TouchPerception,
     TouchSegment,
@@ -128,8 +128,6 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
     last_closure = hand_closure(last_targets)  # recomputed only when the targets change
 
     n = int(math.ceil(plan.duration / cell.timestep - 1e-9))
-    stop_state = int(plan.stop_touch_state)
-    stop_hold = reflex.config.touch_stop_hold
     n_obj = len(cell.object_ids)
     rows = {k: [] for k in ("t", "phase", "direction", "palm_position", "palm_velocity",
                             "contacts", "raw", "convolved", "binary", "palm_contact",
@@ -150,15 +148,12 @@ def execute_swing_hand(cell, plan: SwingHandPlan, reflex: GraspReflex | None = N
         reading = cell.tactile()
         sample = perception.process(now, reading.contact, reading.force, reading.zone_names)
         transitions.extend(sample.transitions)
-        if (stop_state >= 0 and int(sample.touch_state) == stop_state
-                and plan.direction_at(t) == Direction.TOWARDS_OBJECT):
-            # The primitive's movement ends on touch: slow down along the path, then hold.
-            plan = plan.stopped_at(t, stop_hold, reflex.config.touch_stop_decel,
-                                   reflex.config.trajectory_point_rate)
+        stopped = plan.stop_on_touch(t, sample.touch_state, reflex.config)
+        if stopped is not None:
+            plan = stopped
             cell.follow_trajectory(plan.joint_names, plan.trajectory_points(after=t),
                                    start_time=now)
             phase_index = {id(p): k for k, p in enumerate(plan.phases)}
-            stop_state = -1
             n = step + int(math.ceil((plan.duration - t) / cell.timestep - 1e-9))
         hand_q = cell.hand_positions()
         targets = reflex.update(now, sample, hand_q)

@@ -179,6 +179,18 @@ class SwingHandPlan:
         v = (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
         return q, v
 
+    def stop_on_touch(self, t: float, touch_state: int, config) -> SwingHandPlan | None:
+        """The rule of a primitive whose movement ends on touch (the grasp, as its Phase I
+        segment ended): when the touch becomes `stop_touch_state` while the hand moves towards
+        the object, the plan slows down along its path from plan time `t` and holds
+        (`config`: MotionConfig touch_stop_hold / touch_stop_decel / trajectory_point_rate).
+        The stopped plan, or None if the plan goes on; a plan stops once."""
+        if self.stop_touch_state < 0 or int(touch_state) != self.stop_touch_state or \
+                self.direction_at(t) != Direction.TOWARDS_OBJECT:
+            return None
+        return self.stopped_at(t, config.touch_stop_hold, config.touch_stop_decel,
+                               config.trajectory_point_rate)
+
     def stopped_at(self, t: float, hold: float, decel: float = 0.0,
                    point_rate: float = 60.0) -> SwingHandPlan:
         """This plan cut at plan time t (the movement ended on touch): the arm slows down
