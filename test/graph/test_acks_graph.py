@@ -44,4 +44,5 @@ def test_acks_from_a_live_subscriber_and_a_frozen_one(launch, probe):
         assert time.monotonic() - start < 2.5  # one deadline for both, not 1.5 s each
     finally:
         sink.proc.send_signal(signal.SIGCONT)
-    probe.spin_for(0.2)
+    # resumed, it acknowledges what it missed: the sink is live again before it is stopped
+    assert wait_for_acks(probe.node, pubs) == []
