@@ -8,24 +8,12 @@ bag_name '' = session_<YYYYmmdd-HHMMSS>. Use use_sim_time:=true next to sim_brid
 """
 
 from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
-from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
-from launch_ros.substitutions import FindPackageShare
 
+from affordance_ros.launch_support import argument_value, log_level_argument, node
 from launch import LaunchDescription
-
-PACKAGE = "affordance_ros"
-
-
-def config(name):
-    return PathJoinSubstitution([FindPackageShare(PACKAGE), "config", name])
 
 
 def generate_launch_description():
-    def text(arg):
-        return ParameterValue(LaunchConfiguration(arg), value_type=str)
-
     return LaunchDescription([
         DeclareLaunchArgument("output_dir", default_value="recordings",
                               description="the bag directory <output_dir>/<bag_name> is created"),
@@ -33,14 +21,9 @@ def generate_launch_description():
                               description="'' = session_<YYYYmmdd-HHMMSS>"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
                               description="true next to sim_bridge (log times = sim time)"),
-        DeclareLaunchArgument("log_level", default_value="info",
-                              description="log level of every node: debug, info, warn, error"),
+        log_level_argument(),
 
-        Node(package=PACKAGE, executable="session_recorder", name="session_recorder",
-             output="screen", ros_arguments=["--log-level", LaunchConfiguration("log_level")],
-             parameters=[config("session_recorder.yaml"), {
-                 "use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"),
-                                                value_type=bool),
-                 "output_dir": text("output_dir"),
-                 "bag_name": text("bag_name")}]),
+        node("session_recorder", {"use_sim_time": argument_value("use_sim_time", bool),
+                                  "output_dir": argument_value("output_dir", str),
+                                  "bag_name": argument_value("bag_name", str)}),
     ])

@@ -1,4 +1,6 @@
-"""The launch files, checked without the `launch` package (not on PyPI): parsed with `ast`.
+"""The launch files, checked without the `launch` package (not on PyPI): each one's
+generate_launch_description() runs against stand-ins for the `launch` and `launch_ros` classes
+that keep what they were given.
 
 Every Node(package=..., executable=...) must name an executable setup.py installs, every
 parameter file must exist in config/ and hold parameters for that node's name, every
@@ -8,6 +10,10 @@ use sim time."""
 from __future__ import annotations
 
 import ast
+import functools
+import importlib.util
+import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -20,6 +26,36 @@ REQUIRED = ("sim_cell.launch.py", "hardware.launch.py", "record.launch.py")
 # the graph of DESIGN.md, in sim and on hardware (sim_bridge only in sim)
 GRAPH = {"tactile_preprocessor", "range_features", "motion_controller", "primitive_discovery",
          "affordance_learner", "explorer", "session_recorder"}
+# what the launch files may import: module -> its classes
+LAUNCH_API = {
+    "launch": ["LaunchDescription"],
+    "launch.actions": ["DeclareLaunchArgument"],
+    "launch.conditions": ["IfCondition"],
+    "launch.substitutions": ["LaunchConfiguration", "PathJoinSubstitution"],
+    "launch_ros": [],
+    "launch_ros.actions": ["Node"],
+    "launch_ros.parameter_descriptions": ["ParameterValue"],
+    "launch_ros.substitutions": ["FindPackageShare"],
+}
+SUPPORT = "affordance_ros.launch_support"
+
+
+class Made:
+    """A stand-in object: the class it stands for and the arguments it was made with."""
+
+    def __init__(self, kind: str, args: tuple, kwargs: dict):
+        self.kind, self.args, self.kwargs = kind, args, kwargs
+
+    def __eq__(self, other):
+        return (isinstance(other, Made)
+                and (self.kind, self.args, self.kwargs) == (other.kind, other.args, other.kwargs))
+
+    def __repr__(self):
+        return f"{self.kind}{self.args}{self.kwargs}"
+
+
+def make(kind: str, *args, **kwargs) -> Made:
+    return Made(kind, args, kwargs)
 
 
 def setup_nodes() -> set[str]:
@@ -32,59 +68,84 @@ def setup_nodes() -> set[str]:
     raise AssertionError("setup.py has no NODES dict")
 
 
-def _name(func: ast.expr) -> str:
-    return func.id if isinstance(func, ast.Name) else getattr(func, "attr", "")
+def walk(value):
+    """Every stand-in object in value, its arguments included."""
+    if isinstance(value, Made):
+        yield value
+        yield from walk(value.args)
+        yield from walk(value.kwargs)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from walk(v)
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            yield from walk(k)
+            yield from walk(v)
 
 
-def _package(expr: ast.expr, tree: ast.AST):
-    """A literal, or a module-level NAME = "literal"."""
-    if isinstance(expr, ast.Constant):
-        return expr.value
-    if isinstance(expr, ast.Name):
-        for node in tree.body:
-            if isinstance(node, ast.Assign) and any(
-                    isinstance(t, ast.Name) and t.id == expr.id for t in node.targets):
-                return getattr(node.value, "value", None)
+def evaluate(path: Path) -> Made:
+    """generate_launch_description() of the launch file, against the stand-ins (the shared
+    module is imported again for each file, so it sees them too)."""
+    saved = {name: sys.modules.get(name) for name in [*LAUNCH_API, SUPPORT]}
+    try:
+        for name, classes in LAUNCH_API.items():
+            module = sys.modules[name] = types.ModuleType(name)
+            for cls in classes:
+                setattr(module, cls, functools.partial(make, cls))
+        sys.modules.pop(SUPPORT, None)
+        spec = importlib.util.spec_from_file_location(path.name.replace(".", "_"), path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module.generate_launch_description()
+    finally:
+        for name, module in saved.items():
+            if module is None:
+                sys.modules.pop(name, None)
+            else:
+                sys.modules[name] = module
+
+
+def config_file(value) -> str | None:
+    """name, where value is PathJoinSubstitution([FindPackageShare(<package>), "config", name])."""
+    if isinstance(value, Made) and value.kind == "PathJoinSubstitution":
+        share, folder, name = value.args[0]
+        if share.kind == "FindPackageShare" and folder == "config":
+            return name
     return None
-
-
-def _kw(call: ast.Call, key: str):
-    return next((k.value for k in call.keywords if k.arg == key), None)
-
-
-def _yaml_names(tree: ast.AST) -> list[str]:
-    return [n.value for n in ast.walk(tree)
-            if isinstance(n, ast.Constant) and isinstance(n.value, str)
-            and n.value.endswith(".yaml")]
-
-
-def _str_args(tree: ast.AST, func: str) -> list[str]:
-    return [c.args[0].value for c in ast.walk(tree)
-            if isinstance(c, ast.Call) and _name(c.func) == func and c.args
-            and isinstance(c.args[0], ast.Constant)]
 
 
 class LaunchFile:
     def __init__(self, path: Path):
         self.path = path
-        self.tree = ast.parse(path.read_text(), filename=str(path))
-        self.nodes = []  # (executable, name, [params files], Node call)
-        for call in ast.walk(self.tree):
-            if not (isinstance(call, ast.Call) and _name(call.func) == "Node"):
+        description = evaluate(path)
+        assert description.kind == "LaunchDescription"
+        (self.entities,) = description.args
+        self.nodes = []  # (package, executable, name, [params files], {overrides}, Node)
+        for node in self.entities:
+            if node.kind != "Node":
                 continue
-            pkg, exe = _package(_kw(call, "package"), self.tree), _kw(call, "executable")
-            assert isinstance(exe, ast.Constant), f"{path.name}: executable must be a literal"
-            name = _kw(call, "name")
-            params = _kw(call, "parameters")
-            files = []
-            if isinstance(params, ast.List):  # files = calls in the list, dicts are values
-                for el in params.elts:
-                    if isinstance(el, ast.Call):
-                        files += _yaml_names(el)
-            self.nodes.append((pkg, exe.value, name.value if name else exe.value, files, call))
+            exe = node.kwargs["executable"]
+            assert isinstance(exe, str), f"{path.name}: executable must be a string"
+            params = node.kwargs.get("parameters", [])
+            files = [f for f in map(config_file, params) if f]  # files first, then values
+            overrides = {}
+            for p in params:
+                if isinstance(p, dict):
+                    overrides.update(p)
+            self.nodes.append((node.kwargs.get("package"), exe, node.kwargs.get("name", exe),
+                               files, overrides, node))
+        self.arguments = {a.args[0]: a.kwargs for a in self.entities
+                          if a.kind == "DeclareLaunchArgument"}
 
     def executables(self) -> list[str]:
-        return [exe for _, exe, _, _, _ in self.nodes]
+        return [exe for _, exe, *_ in self.nodes]
+
+    def node(self, executable: str):
+        (found,) = [n for n in self.nodes if n[1] == executable]
+        return found
+
+    def made(self, kind: str) -> list[Made]:
+        return [m for m in walk(self.entities) if m.kind == kind]
 
 
 def launch_files():
@@ -109,9 +170,11 @@ def test_nodes_are_installed_executables(path):
 @pytest.mark.parametrize("path", launch_files(), ids=lambda p: p.name)
 def test_parameter_files_exist_and_configure_the_node(path):
     lf = LaunchFile(path)
-    missing = sorted({f for f in _yaml_names(lf.tree) if not (ROOT / "config" / f).is_file()})
+    named = [config_file(p) for p in lf.made("PathJoinSubstitution")]
+    assert all(named), f"{path.name}: a path that is not config/<file> of a package"
+    missing = sorted({f for f in named if not (ROOT / "config" / f).is_file()})
     assert not missing, f"{path.name} names config file(s) that do not exist: {missing}"
-    for _, exe, name, files, _ in lf.nodes:
+    for _, exe, name, files, _, _ in lf.nodes:
         assert f"{exe}.yaml" in files, f"{path.name}: {exe} does not load config/{exe}.yaml"
         for f in files:
             params = yaml.safe_load((ROOT / "config" / f).read_text())
@@ -123,37 +186,45 @@ def test_parameter_files_exist_and_configure_the_node(path):
 @pytest.mark.parametrize("path", launch_files(), ids=lambda p: p.name)
 def test_launch_arguments_are_declared(path):
     lf = LaunchFile(path)
-    declared = set(_str_args(lf.tree, "DeclareLaunchArgument"))
-    used = set(_str_args(lf.tree, "LaunchConfiguration"))
-    assert used <= declared, f"{path.name}: undeclared launch arguments {used - declared}"
-    undescribed = [c.args[0].value for c in ast.walk(lf.tree)
-                   if isinstance(c, ast.Call) and _name(c.func) == "DeclareLaunchArgument"
-                   and not _kw(c, "description")]
+    used = {c.args[0] for c in lf.made("LaunchConfiguration")}
+    assert used <= set(lf.arguments), (
+        f"{path.name}: undeclared launch arguments {used - set(lf.arguments)}")
+    declared = lf.made("DeclareLaunchArgument")
+    assert len(declared) == len(lf.arguments), f"{path.name}: an argument declared twice"
+    undescribed = [name for name, kw in lf.arguments.items() if not kw.get("description")]
     assert not undescribed, f"{path.name}: launch arguments without a description {undescribed}"
     # config paths resolve in this package's share directory
-    shares = [c.args[0] for c in ast.walk(lf.tree)
-              if isinstance(c, ast.Call) and _name(c.func) == "FindPackageShare"]
-    assert shares and all(_package(a, lf.tree) == PACKAGE for a in shares)
+    shares = lf.made("FindPackageShare")
+    assert shares and all(s.args == (PACKAGE,) for s in shares)
 
 
-def _use_sim_time_values(lf: LaunchFile) -> list[ast.expr]:
-    out = []
-    for d in ast.walk(lf.tree):
-        if isinstance(d, ast.Dict):
-            out += [v for k, v in zip(d.keys, d.values)
-                    if isinstance(k, ast.Constant) and k.value == "use_sim_time"]
-    return out
+def walk_dicts(value):
+    """Every dict in value, through lists, tuples, dicts and stand-in arguments."""
+    if isinstance(value, dict):
+        yield value
+        for v in value.values():
+            yield from walk_dicts(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from walk_dicts(v)
+    elif isinstance(value, Made):
+        yield from walk_dicts(value.args)
+        yield from walk_dicts(value.kwargs)
 
 
 def test_sim_cell_runs_the_whole_graph_on_sim_time():
     lf = LaunchFile(LAUNCH_DIR / "sim_cell.launch.py")
     assert set(lf.executables()) == GRAPH | {"sim_bridge"}
-    assert "sim_cell.yaml" in _yaml_names(lf.tree)
-    # every node but the clock source gets use_sim_time (through the shared dict)
-    for _, exe, _, _, call in lf.nodes:
-        text = ast.unparse(_kw(call, "parameters"))
-        assert ("sim_time" in text) == (exe != "sim_bridge"), exe
-    assert "record" in _str_args(lf.tree, "DeclareLaunchArgument")
+    assert "sim_cell.yaml" in [config_file(p) for p in lf.made("PathJoinSubstitution")]
+    # every node but the clock source follows the use_sim_time argument
+    sim_time = make("ParameterValue", make("LaunchConfiguration", "use_sim_time"),
+                    value_type=bool)
+    for _, exe, _, _, overrides, _ in lf.nodes:
+        if exe == "sim_bridge":
+            assert "use_sim_time" not in overrides
+        else:
+            assert overrides.get("use_sim_time") == sim_time, exe
+    assert "record" in lf.arguments
 
 
 def test_hardware_launch_has_no_simulator():
@@ -161,18 +232,18 @@ def test_hardware_launch_has_no_simulator():
     exes = set(lf.executables())
     assert "sim_bridge" not in exes
     assert GRAPH <= exes and exes - GRAPH <= {"standin_driver"}
-    values = _use_sim_time_values(lf)
-    assert values and all(isinstance(v, ast.Constant) and v.value is False for v in values)
-    for _, exe, _, _, call in lf.nodes:
+    values = [d["use_sim_time"] for d in walk_dicts(lf.entities) if "use_sim_time" in d]
+    assert values and all(v is False for v in values)
+    for _, exe, _, _, overrides, _ in lf.nodes:
         if exe != "standin_driver":
-            assert "wall_time" in ast.unparse(_kw(call, "parameters")), exe
-    explorer = next(call for _, exe, _, _, call in lf.nodes if exe == "explorer")
-    assert "operator_mode" in ast.unparse(_kw(explorer, "parameters"))
-    assert {"operator_mode", "standin", "record"} <= set(
-        _str_args(lf.tree, "DeclareLaunchArgument"))
+            assert overrides.get("use_sim_time") is False, exe
+    assert lf.node("explorer")[4]["operator_mode"] == make(
+        "ParameterValue", make("LaunchConfiguration", "operator_mode"), value_type=bool)
+    assert {"operator_mode", "standin", "record"} <= set(lf.arguments)
     # the stand-in only on request
-    standin = next(call for _, exe, _, _, call in lf.nodes if exe == "standin_driver")
-    assert "IfCondition" in ast.unparse(_kw(standin, "condition"))
+    standin = lf.node("standin_driver")[5]
+    assert standin.kwargs["condition"] == make("IfCondition",
+                                               make("LaunchConfiguration", "standin"))
 
 
 def test_record_launch_is_the_recorder_alone():
@@ -192,14 +263,9 @@ def test_the_explorer_can_start_idle(name):
     """explorer_run:=idle brings the cell up without an experiment; the default is the
     explorer's own (config/explorer.yaml: phase1)."""
     lf = LaunchFile(LAUNCH_DIR / name)
-    args = {c.args[0].value: _kw(c, "default_value") for c in ast.walk(lf.tree)
-            if isinstance(c, ast.Call) and _name(c.func) == "DeclareLaunchArgument"}
     explorer_yaml = yaml.safe_load((ROOT / "config" / "explorer.yaml").read_text())
-    assert args["explorer_run"].value == explorer_yaml["explorer"]["ros__parameters"]["run"]
-    (call,) = [c for _, exe, _, _, c in lf.nodes if exe == "explorer"]
-    overrides = [d for d in _kw(call, "parameters").elts if isinstance(d, ast.Dict)]
-    runs = [v for d in overrides for k, v in zip(d.keys, d.values)
-            if isinstance(k, ast.Constant) and k.value == "run"]
-    assert len(runs) == 1 and _str_args(ast.Module(body=[ast.Expr(runs[0])]),
-                                        "LaunchConfiguration") == ["explorer_run"]
-
+    default = lf.arguments["explorer_run"]["default_value"]
+    assert default == explorer_yaml["explorer"]["ros__parameters"]["run"]
+    _, _, _, _, _, call = lf.node("explorer")
+    runs = [d["run"] for d in call.kwargs["parameters"] if isinstance(d, dict) and "run" in d]
+    assert runs == [make("LaunchConfiguration", "explorer_run")]
