@@ -16,6 +16,7 @@ answering (from the previous model) while a model is being learnt.
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import time
@@ -65,9 +66,7 @@ from affordance_ros.nodes.common import (
 class AffordanceLearner(Node):
     def __init__(self):
         super().__init__("affordance_learner")
-        def p(name, default, description, read_only=True, **bounds):
-            return declare_setting(self, name, default, description, read_only=read_only,
-                                   **bounds)
+        p = functools.partial(declare_setting, self)
 
         self.model_path = p("model_path", "", ".npz effect model to load at start ('' = none "
                             "until ~/train)")

@@ -12,6 +12,7 @@ arm's Jacobian) and the reflex state go out on /hand/state; life-cycle events on
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import time
@@ -105,8 +106,7 @@ class MotionController(Node):
         # read when a goal is planned: a change applies from the next goal on
         self.live.config(self.config, lambda c: setattr(self, "config", c))
 
-        def p(name, default, description, **bounds):
-            return declare_setting(self, name, default, description, **bounds)
+        p = functools.partial(declare_setting, self)
 
         urdf_file = p("urdf_file", "", "URDF of the arm's kinematics; '' = the simulated "
                       "cell's generated URDF")

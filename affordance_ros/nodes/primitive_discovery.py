@@ -10,6 +10,7 @@ Figure-5 plots. With `primitives_file` set it publishes that file's primitives a
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 
@@ -55,9 +56,7 @@ class PrimitiveDiscovery(Node):
     def __init__(self):
         super().__init__("primitive_discovery")
         self.discovery_config = declare_config(self, DiscoveryConfig)
-        def p(name, default, description, read_only=True, **bounds):
-            return declare_setting(self, name, default, description, read_only=read_only,
-                                   **bounds)
+        p = functools.partial(declare_setting, self)
 
         self.output_dir = Path(p("output_dir", "affordance_output/phase1", "executions.jsonl "
                                  "(append-only), primitives.json, table_i.md/.csv, "

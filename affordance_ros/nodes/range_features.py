@@ -18,6 +18,7 @@ but none within the tolerance of the image stamp: the frame is dropped (throttle
 
 from __future__ import annotations
 
+import functools
 import struct
 import sys
 from collections import deque
@@ -68,8 +69,7 @@ class RangeFeatures(Node):
     def __init__(self):
         super().__init__("range_features")
         config = declare_config(self, RangeFeaturesConfig)
-        def described(name, default, text, read_only=True, **bounds):
-            return declare_setting(self, name, default, text, read_only=read_only, **bounds)
+        described = functools.partial(declare_setting, self)
 
         self.use_camera_pose = described(
             "use_camera_pose", True, "ROI in the world frame from the latched /camera/pose "

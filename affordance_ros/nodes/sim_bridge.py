@@ -16,6 +16,7 @@ physics step) and apply between two steps under `self.lock`.
 from __future__ import annotations
 
 import array
+import functools
 import math
 import sys
 import threading
@@ -52,9 +53,7 @@ from affordance_ros.nodes.driver_topics import CommandRefusals, create_driver_to
 class SimBridge(Node):
     def __init__(self):
         super().__init__("sim_bridge")
-        def p(name, default, description, read_only=True, **bounds):
-            return declare_setting(self, name, default, description, read_only=read_only,
-                                   **bounds)
+        p = functools.partial(declare_setting, self)
 
         config_file = p("sim_config_file", "", "SimCellConfig YAML; '' = built-in defaults "
                         "(= config/sim_cell.yaml)")

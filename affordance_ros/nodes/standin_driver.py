@@ -16,6 +16,7 @@ Core: affordance_ros/core/drivers/standin.py.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from pathlib import Path
@@ -64,9 +65,7 @@ class StandinDriver(Node):
     def __init__(self):
         super().__init__("standin_driver")
         self.config = declare_config(self, StandinConfig)
-        def p(name, default, description, read_only=True, **bounds):
-            return declare_setting(self, name, default, description, read_only=read_only,
-                                   **bounds)
+        p = functools.partial(declare_setting, self)
 
         rates = {"joint_states": p("joint_state_rate", 100.0, "[Hz] /joint_states; 0 = off",
                                    lo=0.0),
