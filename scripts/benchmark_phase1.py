@@ -18,15 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-TABLE_I_OPEN = {
-    "grasp": ("off", "on", True, "towards_object"),
-    "carry": ("on", "on", True, "towards_self"),
-    "drop": ("on", "off", True, "towards_self"),
-    "release": ("on", "off", False, "towards_self"),
-    "hit": ("off", "onf", True, "towards_object"),
-    "move-hand-1": ("onf", "off", True, "towards_object"),
-    "move-hand-2": ("off", "off", True, "towards_self"),
-}
 CLENCHED = {"tap": ("off", "onf", "towards_object"), "drag": ("off", "on", "towards_object"),
             "move-hand": ("off", "off", "towards_self")}
 
@@ -46,7 +37,11 @@ def grasp_success(grasp, carry, trials: int, seed: int) -> float:
 
 
 def main(argv=None) -> int:
-    from affordance_ros.core.phase1.discovery import discover_primitives, table_report
+    from affordance_ros.core.phase1.discovery import (
+        TABLE_I_OPEN,
+        discover_primitives,
+        table_report,
+    )
     from affordance_ros.core.phase1.exploration import (
         Phase1Config,
         load_phase1_dataset,

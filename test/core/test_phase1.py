@@ -8,7 +8,11 @@ import pytest
 
 from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.perception.tactile import TouchState
-from affordance_ros.core.phase1.discovery import ExecutionSeries, discover_primitives
+from affordance_ros.core.phase1.discovery import (
+    TABLE_I_OPEN,
+    ExecutionSeries,
+    discover_primitives,
+)
 from affordance_ros.core.phase1.execution_stream import ExecutionAssembler
 from affordance_ros.core.phase1.exploration import (
     Phase1Config,
@@ -201,17 +205,6 @@ def test_batch_resume_and_worker_count_do_not_change_the_records(tmp_path):
     assert isinstance(ds.executions()[0], ExecutionSeries)
     with pytest.raises(DatasetError, match="different settings"):
         run_phase1_batch(Phase1Config(seed=12, open_trials=3, clenched_trials=1), one)
-
-
-TABLE_I_OPEN = {  # (initial, final, reflex, direction) of the paper's open-hand Table I
-    "grasp": ("off", "on", True, "towards_object"),
-    "carry": ("on", "on", True, "towards_self"),
-    "drop": ("on", "off", True, "towards_self"),
-    "release": ("on", "off", False, "towards_self"),
-    "hit": ("off", "onf", True, "towards_object"),
-    "move-hand-1": ("onf", "off", True, "towards_object"),
-    "move-hand-2": ("off", "off", True, "towards_self"),
-}
 
 
 @pytest.mark.sim

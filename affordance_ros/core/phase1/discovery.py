@@ -204,6 +204,18 @@ class Primitive:
         return f"{self.initial_touch}->{self.final_touch}"
 
 
+# The open-hand rows of the paper's Table I as discovery should find them: label ->
+# (initial touch, final touch, reflex, direction). What the tests and benchmarks check.
+TABLE_I_OPEN = {
+    "grasp": ("off", "on", True, "towards_object"),
+    "carry": ("on", "on", True, "towards_self"),
+    "drop": ("on", "off", True, "towards_self"),
+    "release": ("on", "off", False, "towards_self"),
+    "hit": ("off", "onf", True, "towards_object"),
+    "move-hand-1": ("onf", "off", True, "towards_object"),
+    "move-hand-2": ("off", "off", True, "towards_self"),
+}
+
 # The paper's Table I (open hand) and its closed-hand counterparts, for reports only.
 _PAPER_LABELS = {
     ("open", "off", "on", True, "towards_object"): "grasp",
