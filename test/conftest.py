@@ -108,6 +108,15 @@ def launch(ros_domain, tmp_path):
         pytest.fail("node shutdown problems:\n" + "\n".join(errors))
 
 
+@pytest.fixture(scope="module")
+def cell(request):
+    """One simulated cell for the tests of a module, seeded by the module's CELL_SEED."""
+    from affordance_ros.core.sim.cell import SimCell
+
+    with SimCell(seed=request.module.CELL_SEED) as c:
+        yield c
+
+
 @pytest.fixture
 def share_dir():
     from affordance_ros.tools.ros2run import package_prefix

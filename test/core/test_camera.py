@@ -14,7 +14,6 @@ from affordance_ros.core.sim.camera import (
     depth_confidence,
     project_points,
 )
-from affordance_ros.core.sim.cell import SimCell
 
 pytestmark = pytest.mark.sim
 
@@ -30,11 +29,7 @@ def wall_client():
     p.disconnect(cid)
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=7)
-    yield c
-    c.close()
+CELL_SEED = 7  # of the module's simulated cell (conftest: cell)
 
 
 def facing(position, target):

@@ -24,18 +24,13 @@ from affordance_ros.core.perception import (
     debug_image,
     surface_permutations,
 )
-from affordance_ros.core.sim import SimCell
 
 pytestmark = pytest.mark.sim
 
 SPOT = (0.65, 0.0)  # config/sim_cell.yaml object_spot
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=21)
-    yield c
-    c.close()
+CELL_SEED = 21  # of the module's simulated cell (conftest: cell)
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,6 @@ from affordance_ros.core.perception.self_filter import (
     parse_collision_shapes,
 )
 from affordance_ros.core.perception.sync import JointStateHistory
-from affordance_ros.core.sim import SimCell
 from affordance_ros.core.sim.camera import CameraIntrinsics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -179,11 +178,7 @@ def test_region_culling_and_shapes_behind_the_camera():
 # ----------------------------------------------------------------------------- the cell
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=31)
-    yield c
-    c.close()
+CELL_SEED = 31  # of the module's simulated cell (conftest: cell)
 
 
 @pytest.fixture(scope="module")

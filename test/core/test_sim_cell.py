@@ -16,11 +16,7 @@ PALM_UP = matrix_to_quaternion(frame_from_axes([0, 0, 1], [1, 0, 0]))
 PALM_DOWN = matrix_to_quaternion(frame_from_axes([0, 0, -1], [1, 0, 0]))
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=11)
-    yield c
-    c.close()
+CELL_SEED = 11  # of the module's simulated cell (conftest: cell)
 
 
 @pytest.fixture

@@ -29,11 +29,7 @@ SEEDS = (0, 1, 2)
 SLOW, FAST = 0.1, 0.7  # [m/s]; the grasp/hit threshold is ~0.22 m/s
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=5)
-    yield c
-    c.close()
+CELL_SEED = 5  # of the module's simulated cell (conftest: cell)
 
 
 # ------------------------------------------------------------------ config

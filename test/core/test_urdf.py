@@ -21,7 +21,6 @@ from affordance_ros.core.cell.hand import (
     TACTILE_ZONES,
 )
 from affordance_ros.core.cell.urdf import cell_urdf, table_urdf
-from affordance_ros.core.sim.cell import SimCell
 
 pytestmark = pytest.mark.sim
 ROOT = Path(__file__).resolve().parents[2]
@@ -34,11 +33,7 @@ def urdf():
     return yourdfpy.URDF.load(str(CELL), load_meshes=False)
 
 
-@pytest.fixture(scope="module")
-def cell():
-    c = SimCell(seed=0)
-    yield c
-    c.close()
+CELL_SEED = 0  # of the module's simulated cell (conftest: cell)
 
 
 def test_committed_files_are_generated_and_deterministic():
