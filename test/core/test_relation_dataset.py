@@ -15,6 +15,13 @@ from affordance_ros.core.phase2.features import CHANNELS, ENTITY_LENGTH, entity_
 from affordance_ros.core.phase2.synthetic import generate_dataset, true_outcomes
 
 
+def write(path, records, **writer_args):
+    """Append the records through one RelationWriter, closed after."""
+    with RelationWriter(path, **writer_args) as w:
+        for rec in records:
+            w.append(rec)
+
+
 def test_layout_matches_perception_and_message():
     from affordance_ros.core.perception.features import FEATURE_LENGTH
 
@@ -29,9 +36,7 @@ def test_layout_matches_perception_and_message():
 def test_round_trip_and_resume(tmp_path):
     ds = generate_dataset(20, seed=1)
     path = tmp_path / "rel.jsonl"
-    with RelationWriter(path, source="test", config={"n": 20}) as w:
-        for rec in ds.records()[:12]:
-            w.append(rec)
+    write(path, ds.records()[:12], source="test", config={"n": 20})
     with RelationWriter(path, source="test", config={"n": 20}) as w:
         assert w.completed_trials == set(range(12))
         for rec in ds.records()[12:]:
@@ -48,9 +53,7 @@ def test_round_trip_and_resume(tmp_path):
 def test_torn_last_line_is_reported_and_truncated_on_resume(tmp_path):
     ds = generate_dataset(5, seed=2)
     path = tmp_path / "rel.jsonl"
-    with RelationWriter(path) as w:
-        for rec in ds.records():
-            w.append(rec)
+    write(path, ds.records())
     with open(path, "a") as f:
         f.write(json.dumps(ds.records()[0])[:40])  # crash mid-write
     back = read_relations(path)
@@ -65,9 +68,7 @@ def test_torn_last_line_is_reported_and_truncated_on_resume(tmp_path):
 def test_corrupt_or_invalid_lines_raise_with_their_line(tmp_path):
     ds = generate_dataset(3, seed=3)
     path = tmp_path / "rel.jsonl"
-    with RelationWriter(path) as w:
-        for rec in ds.records():
-            w.append(rec)
+    write(path, ds.records())
     lines = path.read_text().splitlines()
     bad = json.loads(lines[2])
     bad["effect"][4] += 0.5  # no longer after - before
