@@ -108,6 +108,69 @@ def launch(ros_domain, tmp_path):
         pytest.fail("node shutdown problems:\n" + "\n".join(errors))
 
 
+@pytest.fixture
+def swing_loop(launch, share_dir):
+    """Factory: swing_loop(real_time_factor) starts the loop a motion goal runs in, each node
+    with its installed config file: sim_bridge (no camera frames, no status), and
+    tactile_preprocessor and motion_controller on its sim time. Returns motion_controller."""
+    config = share_dir / "config"
+    sim_time = {"use_sim_time": True}
+
+    def start(real_time_factor: float):
+        launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
+               parameters={"real_time_factor": real_time_factor, "camera_rate": 0.0,
+                           "status_period": 0.0})
+        launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
+               parameters=sim_time)
+        return launch("motion_controller", params_files=[config / "motion_controller.yaml"],
+                      parameters=sim_time)
+
+    return start
+
+
+class PerceptionStreams:
+    """range_features' output as a probe receives it: /perception/objects and the latched
+    /camera/pose."""
+
+    def __init__(self, probe):
+        from geometry_msgs.msg import PoseStamped
+
+        from affordance_interfaces.msg import ObjectArray
+        from affordance_ros.nodes.common import latched_qos, stream_qos
+
+        self.probe = probe
+        self.objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
+        self.pose = probe.collect(PoseStamped, "/camera/pose", latched_qos())
+
+    def next_frames(self, with_objects: bool, timeout: float, what: str):
+        """Wait for two more /perception/objects frames, the last with (or without) objects;
+        returns it."""
+        n = len(self.objects)
+        self.probe.wait_until(lambda: len(self.objects) > n + 1 and
+                              bool(self.objects[-1].objects) == with_objects, timeout, what)
+        return self.objects[-1]
+
+    def camera_pose(self):
+        self.probe.wait_until(lambda: len(self.pose) == 1, 10.0, "/camera/pose")
+        return self.pose[0]
+
+    def in_world(self, obj):
+        """A perceived object's centre (camera frame) in the frame of /camera/pose."""
+        import numpy as np
+
+        from affordance_ros.core.perception.stages import quaternion_matrix
+
+        msg = self.camera_pose()
+        p, q = msg.pose.position, msg.pose.orientation
+        centre = [obj.position.x, obj.position.y, obj.position.z]
+        return quaternion_matrix([q.x, q.y, q.z, q.w]) @ centre + np.array([p.x, p.y, p.z])
+
+
+@pytest.fixture
+def perception(probe):
+    return PerceptionStreams(probe)
+
+
 @pytest.fixture(scope="module")
 def cell(request):
     """One simulated cell for the tests of a module, seeded by the module's CELL_SEED."""

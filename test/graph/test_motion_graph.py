@@ -4,8 +4,6 @@ import pytest
 
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
 
-SIM_TIME = {"use_sim_time": True}
-
 
 def send_goal(probe, client, goal, timeout=60.0):
     feedback = []
@@ -24,7 +22,7 @@ def rejected(probe, client, goal) -> bool:
     return not future.result().accepted
 
 
-def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir):
+def test_swing_hand_goal_grasps_and_carries_the_object(swing_loop, probe):
     from rclpy.action import ActionClient
 
     from affordance_interfaces.action import ExecuteBehavior
@@ -33,16 +31,10 @@ def test_swing_hand_goal_grasps_and_carries_the_object(launch, probe, share_dir)
     from affordance_ros.core.motion import DEFAULT_TRIAL_OBJECT
     from affordance_ros.nodes.common import stream_qos
 
-    config = share_dir / "config"
     # Half real time: the reflex loop (sim_bridge -> tactile_preprocessor -> motion_controller
     # -> sim_bridge) must close within a few physics steps of sim time; at 1x a loaded machine
     # delayed it enough to miss the slow grasp.
-    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
-           parameters={"real_time_factor": 0.5, "camera_rate": 0.0, "status_period": 0.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
-           parameters=SIM_TIME)
-    controller = launch("motion_controller", params_files=[config / "motion_controller.yaml"],
-                        parameters=SIM_TIME)
+    controller = swing_loop(real_time_factor=0.5)
     hand_states = probe.collect(HandState, "/hand/state", stream_qos(10000))
     events = probe.collect(BehaviorEvent, "/behaviors/events", stream_qos(100))
     spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")

@@ -92,8 +92,8 @@ def published_primitives(bag):
     return [primitive_from_msg(m) for m in msgs[-1].primitives]
 
 
-def test_discovered_grasp_and_carry_primitives_execute(smoke_pipeline, launch, probe,
-                                                       share_dir, tmp_path):
+def test_discovered_grasp_and_carry_primitives_execute(smoke_pipeline, swing_loop, launch,
+                                                       probe, share_dir, tmp_path):
     from rclpy.action import ActionClient
     from std_srvs.srv import Trigger
 
@@ -103,14 +103,8 @@ def test_discovered_grasp_and_carry_primitives_execute(smoke_pipeline, launch, p
 
     assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
     primitives_file = smoke_pipeline.out / "phase1" / "primitives.json"
-    config = share_dir / "config"
-    launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
-           parameters={"real_time_factor": 1.0, "camera_rate": 0.0, "status_period": 0.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"],
-           parameters=SIM_TIME)
-    motion = launch("motion_controller", params_files=[config / "motion_controller.yaml"],
-                    parameters=SIM_TIME)
-    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+    motion = swing_loop(real_time_factor=1.0)
+    launch("primitive_discovery", params_files=[share_dir / "config/primitive_discovery.yaml"],
            parameters={**SIM_TIME, "output_dir": str(tmp_path / "phase1"),
                        "primitives_file": str(primitives_file)})
     graph = load_primitives(primitives_file)

@@ -3,52 +3,37 @@
 import numpy as np
 import pytest
 
-from affordance_ros.core.perception.stages import quaternion_matrix
-
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
 
 
-def test_perceived_object_centre_matches_ground_truth(launch, probe, share_dir):
-    from geometry_msgs.msg import PoseStamped
-
-    from affordance_interfaces.msg import ObjectArray
+def test_perceived_object_centre_matches_ground_truth(launch, probe, perception, share_dir):
     from affordance_interfaces.srv import GetObjectGroundTruth, SpawnObject
     from affordance_ros.core.perception import FEATURE_LENGTH
-    from affordance_ros.nodes.common import latched_qos, stream_qos
 
     config = share_dir / "config"
     launch("sim_bridge", params_files=[config / "sim_bridge.yaml"],
            parameters={"real_time_factor": 2.0, "camera_rate": 5.0, "status_period": 0.0})
     node = launch("range_features", params_files=[config / "range_features.yaml"])
-    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
-    pose = probe.collect(PoseStamped, "/camera/pose", latched_qos())
     spawn = probe.node.create_client(SpawnObject, "/sim_bridge/spawn_object")
     truth = probe.node.create_client(GetObjectGroundTruth, "/sim_bridge/object_ground_truth")
 
     # empty table: frames arrive with no objects (visibility 0 is the learner's business)
-    probe.wait_until(lambda: len(objects) >= 2, 30.0, "/perception/objects on an empty table")
-    assert all(len(m.objects) == 0 for m in objects)
+    perception.next_frames(False, 30.0, "/perception/objects on an empty table")
+    assert all(len(m.objects) == 0 for m in perception.objects)
 
     res = probe.call(spawn, SpawnObject.Request(shape="box", dimensions=[0.12, 0.1, 0.15]),
                      timeout=20.0)
     assert res.success, res.message
     probe.spin_for(1.0)  # settle
     (gt,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
-    n = len(objects)
-    probe.wait_until(lambda: len(objects) > n + 1 and objects[-1].objects, 30.0,
-                     "an object on /perception/objects")
-    msg = objects[-1]
+    msg = perception.next_frames(True, 30.0, "an object on /perception/objects")
     assert msg.header.frame_id == "camera_optical_frame" and len(msg.objects) == 1
     obj = msg.objects[0]
     assert obj.visibility == 1.0 and len(obj.features) == FEATURE_LENGTH
     assert 1 <= len(obj.surfaces) <= 3 and obj.surfaces[0].pixel_count > 50
 
-    probe.wait_until(lambda: len(pose) == 1, 10.0, "/camera/pose")
-    p, q = pose[0].pose.position, pose[0].pose.orientation
-    centre_cam = np.array([obj.position.x, obj.position.y, obj.position.z])
-    centre_world = quaternion_matrix([q.x, q.y, q.z, q.w]) @ centre_cam + [p.x, p.y, p.z]
     truth_world = [gt.pose.position.x, gt.pose.position.y, gt.pose.position.z]
-    assert np.linalg.norm(centre_world - truth_world) < 0.02
+    assert np.linalg.norm(perception.in_world(obj) - truth_world) < 0.02
     node.assert_alive()
 
 

@@ -6,30 +6,23 @@ its goal; the driver publishes no /clock and offers none of the sim-only service
 import numpy as np
 import pytest
 
-from affordance_ros.core.perception.stages import quaternion_matrix
-
 pytestmark = pytest.mark.graph
 
 
-def test_range_features_sees_a_placed_box(launch, probe, share_dir):
-    from geometry_msgs.msg import PoseStamped
+def test_range_features_sees_a_placed_box(launch, probe, perception, share_dir):
     from std_srvs.srv import Trigger
 
-    from affordance_interfaces.msg import ObjectArray
     from affordance_interfaces.srv import SpawnObject
-    from affordance_ros.nodes.common import latched_qos, stream_qos
 
     config = share_dir / "config"
     driver = launch("standin_driver", params_files=[config / "standin_driver.yaml"],
                     parameters={"camera_rate": 5.0})
     node = launch("range_features", params_files=[config / "range_features.yaml"])
-    objects = probe.collect(ObjectArray, "/perception/objects", stream_qos(100))
-    pose = probe.collect(PoseStamped, "/camera/pose", latched_qos())
     place = probe.node.create_client(SpawnObject, "/standin_driver/place_object")
     clear = probe.node.create_client(Trigger, "/standin_driver/clear_objects")
 
-    probe.wait_until(lambda: len(objects) >= 2, 30.0, "/perception/objects on an empty table")
-    assert all(len(m.objects) == 0 for m in objects)
+    perception.next_frames(False, 30.0, "/perception/objects on an empty table")
+    assert all(len(m.objects) == 0 for m in perception.objects)
     # what the driver offers: the operator services, not the simulator's
     services = {name for name, _ in probe.node.get_service_names_and_types()}
     assert {"/standin_driver/place_object", "/standin_driver/clear_objects"} <= services
@@ -45,25 +38,17 @@ def test_range_features_sees_a_placed_box(launch, probe, share_dir):
     assert res.success, res.message
     placed = res.object.pose.position
     assert (placed.x, placed.y) == (0.65, 0.0) and abs(placed.z - 0.825) < 1e-9
-    n = len(objects)
-    probe.wait_until(lambda: len(objects) > n + 1 and objects[-1].objects, 20.0,
-                     "the placed box on /perception/objects")
-    msg = objects[-1]
+    msg = perception.next_frames(True, 20.0, "the placed box on /perception/objects")
     assert msg.header.frame_id == "camera_optical_frame" and len(msg.objects) == 1
     obj = msg.objects[0]
     assert obj.visibility == 1.0 and len(obj.surfaces) == 2
 
-    probe.wait_until(lambda: len(pose) == 1, 10.0, "/camera/pose")
-    assert pose[0].header.frame_id == "world"
-    p, q = pose[0].pose.position, pose[0].pose.orientation
-    centre = quaternion_matrix([q.x, q.y, q.z, q.w]) @ [obj.position.x, obj.position.y,
-                                                        obj.position.z] + [p.x, p.y, p.z]
+    assert perception.camera_pose().header.frame_id == "world"
+    centre = perception.in_world(obj)
     assert np.linalg.norm(centre - [placed.x, placed.y, placed.z]) < 0.015  # noise on
 
     assert probe.call(clear, Trigger.Request(), attempts=3).success
-    n = len(objects)
-    probe.wait_until(lambda: len(objects) > n + 1 and not objects[-1].objects, 20.0,
-                     "an empty table again")
+    perception.next_frames(False, 20.0, "an empty table again")
     bad = probe.call(place, SpawnObject.Request(shape="cone", dimensions=[0.1]))
     assert not bad.success and "unknown shape" in bad.message
     driver.assert_alive()
