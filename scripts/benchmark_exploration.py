@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import statistics
 import sys
 import tempfile
@@ -32,6 +31,7 @@ from affordance_ros.core.phase1.exploration import (  # noqa: E402
     load_phase1_dataset,
     run_phase1_batch,
 )
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 GRASP_SIGNATURE = "open off->on reflex towards_object"
 
@@ -166,8 +166,7 @@ def main() -> int:
                           f"at most {rate:.0f} trials/min a worker if nothing but physics "
                           f"cost time = {2800 / (2 * rate):.1f} min for 2800 with 2 ideal "
                           f"workers")
-    if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+    write_figures(args.json, figures)
     return 0
 
 

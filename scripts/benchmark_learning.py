@@ -34,6 +34,7 @@ from affordance_ros.core.phase2.learning import (  # noqa: E402
 )
 from affordance_ros.core.phase2.predictor import EffectPredictor  # noqa: E402
 from affordance_ros.core.phase2.synthetic import generate_dataset  # noqa: E402
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 
 def percentile_ms(samples, q):
@@ -140,17 +141,14 @@ def main() -> int:
           f"vectors; target median <= 0.5 ms); sklearn SVC.predict alone: median "
           f"{percentile_ms(ref, 50):.3f} ms")
 
-    if args.json:
-        import json
-
-        Path(args.json).write_text(json.dumps({
-            "instances": len(data), "learning_stage_s": stage_times, "timings": tm,
-            "total_s": total, "categories": len(result.clustering.categories_),
-            "test_balanced_accuracy": result.computed.test_balanced_accuracy,
-            "perfect_test_balanced_accuracy":
-                result.perfect.test_balanced_accuracy if result.perfect else None,
-            "searches": searches, "predict_median_ms": percentile_ms(lat, 50),
-            "predict_p99_ms": percentile_ms(lat, 99), "predict_calls": args.calls}, indent=2))
+    write_figures(args.json, {
+        "instances": len(data), "learning_stage_s": stage_times, "timings": tm,
+        "total_s": total, "categories": len(result.clustering.categories_),
+        "test_balanced_accuracy": result.computed.test_balanced_accuracy,
+        "perfect_test_balanced_accuracy":
+            result.perfect.test_balanced_accuracy if result.perfect else None,
+        "searches": searches, "predict_median_ms": percentile_ms(lat, 50),
+        "predict_p99_ms": percentile_ms(lat, 99), "predict_calls": args.calls})
     if args.out:
         out = Path(args.out)
         paths = write_reports(result, out)

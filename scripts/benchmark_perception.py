@@ -37,6 +37,7 @@ import numpy as np  # noqa: E402
 from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_x, rot_z  # noqa: E402
 from affordance_ros.core.perception import RangeFeatureExtractor  # noqa: E402
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 SCENE_OBJECTS = [  # (shape, dims [m], (x, y), rotation)
     ("box", (0.20, 0.16, 0.14), (0.65, 0.0), rot_z(math.radians(35))),
@@ -193,13 +194,9 @@ def main() -> int:
     print("targets (pose; median <= 5 / 8 ms, p99 < 3 x median):", "met" if ok else "MISSED")
     print("self-filter target (its own cost <= 2 ms a frame):",
           "met" if filter_ok else "MISSED")
-    if args.json:
-        import json
-
-        Path(args.json).write_text(json.dumps({"scenes": figures, "targets_met": ok,
-                                               "self_filter": filt,
-                                               "self_filter_target_met": filter_ok},
-                                              indent=2))
+    write_figures(args.json, {"scenes": figures, "targets_met": ok,
+                              "self_filter": filt,
+                              "self_filter_target_met": filter_ok})
     return 0
 
 

@@ -22,6 +22,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
+
 
 def serve_setbool() -> int:
     """The bare server: answers SetBool with the request's value, nothing else."""
@@ -114,12 +116,9 @@ def main() -> int:
     print(f"  /predict_effect (affordance_learner): median {mp:.3f} ms, p99 {pp:.3f} ms")
     print(f"  bare std_srvs/SetBool:                median {mb:.3f} ms, p99 {pb:.3f} ms")
     print(f"  difference of medians {mp - mb:+.3f} ms (target <= 1 ms)")
-    if args.json:
-        import json
-
-        Path(args.json).write_text(json.dumps({
-            "calls": args.calls, "predict_median_ms": mp, "predict_p99_ms": pp,
-            "setbool_median_ms": mb, "setbool_p99_ms": pb}, indent=2))
+    write_figures(args.json, {
+        "calls": args.calls, "predict_median_ms": mp, "predict_p99_ms": pp,
+        "setbool_median_ms": mb, "setbool_p99_ms": pb})
     tmp.cleanup()
     return 0
 

@@ -16,6 +16,7 @@ import statistics
 import time
 
 from affordance_ros.nodes.common import latched_qos, sec_to_stamp, stream_qos
+from affordance_ros.tools.benchmark import write_figures
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, isolated_domain
 
 
@@ -105,11 +106,7 @@ def main() -> None:
                       f"{100 * statistics.median(answered):5.1f}% answered "
                       f"(runs: {', '.join(f'{100 * a:.0f}%' for a in answered)})")
 
-    if args.json:
-        import json
-        from pathlib import Path
-
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+    write_figures(args.json, figures)
 
 
 if __name__ == "__main__":

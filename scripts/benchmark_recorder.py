@@ -155,9 +155,10 @@ def main() -> int:
           f"{statistics.median(r['mb_per_s'] for r in results):.2f} MB/s, recorder CPU "
           f"{statistics.median(r['cpu'] for r in results) * 100:.0f} % of a core; "
           f"runs with drops: {sum(1 for r in results if r['dropped'])}/{len(results)}")
-    if args.json:
-        Path(args.json).write_text(json.dumps({"runs": results, "duration": args.duration,
-                                               "compression": args.compression}, indent=2))
+    from affordance_ros.tools.benchmark import write_figures
+
+    write_figures(args.json, {"runs": results, "duration": args.duration,
+                              "compression": args.compression})
     return 0
 
 

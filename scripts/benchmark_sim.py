@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 from affordance_ros.core.cell.geometry import frame_from_axes, matrix_to_quaternion  # noqa: E402
 from affordance_ros.core.cell.hand import FIST, hand_vector  # noqa: E402
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 PALM_DOWN = matrix_to_quaternion(frame_from_axes([0, 0, -1], [1, 0, 0]))
 
@@ -109,10 +110,7 @@ def main() -> int:
               f"{statistics.median(rtf):6.1f}x")
         figures["rtf"][str(hz)] = rtf
     cell.close()
-    if args.json:
-        import json
-
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+    write_figures(args.json, figures)
     return 0
 
 

@@ -17,6 +17,7 @@ import statistics
 import time
 
 from affordance_ros.nodes.common import stamp_to_sec, stream_qos
+from affordance_ros.tools.benchmark import write_figures
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, isolated_domain
 
 
@@ -85,11 +86,7 @@ def main() -> None:
                 line += f"; joint/tactile messages received: median {100 * received:.0f}%"
             print(line)
 
-    if args.json:
-        import json
-        from pathlib import Path
-
-        Path(args.json).write_text(json.dumps(figures, indent=2))
+    write_figures(args.json, figures)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ fraction of samples answered and the signals/s that came back. The sim publishes
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -27,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from affordance_ros.core.cell.hand import TACTILE_ZONES  # noqa: E402
 from affordance_ros.core.perception import tactile_scenarios as sc  # noqa: E402
 from affordance_ros.core.perception.tactile import TouchPerception  # noqa: E402
+from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 
 def contact_cycle() -> np.ndarray:
@@ -134,8 +134,7 @@ def main() -> int:
                           "best_signals_per_s_runs": [b for _, _, b in node[best]]}
         print(f"  highest rate answered >= 99.9%: "
               f"{max(lossless) if lossless else 'none'} samples/s")
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2))
+    write_figures(args.json, result)
     return 0
 
 

@@ -52,6 +52,13 @@ def result(label: str, value, unit: str, runs=None, note: str = "") -> dict:
 
 # ------------------------------------------------------------------- JSON -> report entries
 
+def write_figures(path: str | None, figures) -> None:
+    """What a benchmark script writes with --json `path` (nothing without): its figures, which
+    this command reads back."""
+    if path:
+        Path(path).write_text(json.dumps(figures, indent=2))
+
+
 def _perception(j: dict) -> dict:
     out = {}
     for n in (1, 5):
