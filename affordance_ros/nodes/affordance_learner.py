@@ -68,22 +68,18 @@ class AffordanceLearner(Node):
         super().__init__("affordance_learner")
         p = functools.partial(declare_setting, self)
 
-        # the files and names it reads and writes: read-only, '' unless set
-        for attribute, name, description in (
-            ("model_path", "model_path", ".npz effect model to load at start ('' = none "
-             "until ~/train)"),
-            ("dataset_path", "dataset_path", "relation-instance JSON Lines for ~/train ('' = "
-             "the /relation_instances received)"),
-            ("model_output_path", "model_output_path", "where ~/train saves the new model "
-             "('' = keep it in memory only)"),
-            ("report_dir", "report_dir", "Table II/III, confusion matrix and learning curve "
-             "of ~/train ('' = none)"),
-            ("relation_log_path", "relation_log_path", "append the received "
-             "/relation_instances here ('' = memory only)"),
-            ("train_behavior", "behavior", "behaviour to learn ('' = the only one in the "
-             "data)"),
-        ):
-            setattr(self, attribute, p(name, "", description))
+        self.model_path = p("model_path", "", ".npz effect model to load at start ('' = none "
+                            "until ~/train)")
+        self.dataset_path = p("dataset_path", "", "relation-instance JSON Lines for ~/train "
+                              "('' = the /relation_instances received)")
+        self.model_output_path = p("model_output_path", "", "where ~/train saves the new "
+                                   "model ('' = keep it in memory only)")
+        self.report_dir = p("report_dir", "", "Table II/III, confusion matrix and learning "
+                            "curve of ~/train ('' = none)")
+        self.relation_log_path = p("relation_log_path", "", "append the received "
+                                   "/relation_instances here ('' = memory only)")
+        self.train_behavior = p("behavior", "", "behaviour to learn ('' = the only one in the "
+                                "data)")
         self.perception_timeout = float(p(
             "perception_timeout", 2.0, "[s wall] an older /perception/objects frame counts as "
             "'no object in view' for /predict_effect (0 = any age)", read_only=False, lo=0.0))
