@@ -44,8 +44,8 @@ def test_runtime_error_with_the_context_up_is_raised():
 
 
 def test_sigint_inside_a_destructor_exits_without_a_traceback(tmp_path):
-    """A KeyboardInterrupt raised inside __del__ is swallowed with a traceback on stderr (CI of
-    stop 15: rclpy's Future.__del__ in motion_controller). run_node's SIGINT handler must not
+    """A KeyboardInterrupt raised inside __del__ is swallowed with a traceback on stderr (e.g.
+    in rclpy's Future.__del__ in motion_controller). run_node's SIGINT handler must not
     raise: rclpy's own handler shuts the context down, which ends spin."""
     log = tmp_path / "probe.out"
     with open(log, "w") as out:

@@ -42,7 +42,7 @@ def latched_qos(depth: int = 1) -> QoSProfile:
 
 # rmw_fastrtps' reliable writers learn of acknowledgements from their periodic heartbeat (3 s by
 # default), so an ack wait lasts up to 3 s after the last publish (2.6-3.0 s measured here,
-# session 10); the bound sits above that.
+# test/graph/test_acks_graph.py); the bound sits above that.
 ACK_TIMEOUT = 5.0
 
 
@@ -293,7 +293,7 @@ class _QuietSigint:
     rclpy's C handler shuts the context down and then calls the Python handler that was in
     place at rclpy.init. With Python's default one a KeyboardInterrupt is raised wherever the
     main thread happens to be, e.g. inside rclpy's Future.__del__ ("Exception ignored in ...",
-    a traceback on stderr: motion_controller at a test's teardown in the CI of stop 15). The
+    a traceback on stderr, seen from motion_controller at a graph test's teardown). The
     context shutdown alone ends spin (ExternalShutdownException); a second Ctrl-C still
     raises KeyboardInterrupt, for a node stuck outside the executor."""
 
@@ -340,7 +340,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
         # raises RCLError ("the given context is not valid") from the wait set instead of
         # ExternalShutdownException. A KeyboardInterrupt that landed while rclpy converted a
         # taken message to Python became pybind11's "Unable to convert call argument '0' to
-        # Python object" (stop 14's CI, before the quiet SIGINT handler).
+        # Python object" (with Python's default SIGINT handler).
         # Both are a clean shutdown; anything that leaves the context up is not.
         if not _shut_down_within(1.0):
             raise
