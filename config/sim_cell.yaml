@@ -44,7 +44,7 @@ hand:                              # Gifu-like, 23 cm wrist -> middle fingertip
   thumb_lengths: [0.02, 0.045, 0.035, 0.03]          # base (opposition), proximal, mid, distal
   thumb_tilt: 0.35
   finger_link_mass: 0.04
-  joint_effort: 1.0                # N m per joint (design: ~1 N m)
+  joint_effort: 1.0                # N m per joint (POSITION_CONTROL force)
   max_velocity: 1.0                # rad/s hand ramp when a command gives none (reflex: own omega)
   joint_velocity_limit: 6.0
   position_gain: 0.3

@@ -5,7 +5,7 @@ the same run (target: median within 1 ms of the bare one).
 Starts an affordance_learner process with a model trained on the toy world and a bare SetBool
 server process, then alternates calls to both from one client node. The client loops
 executor.spin_once() until the future is done (rclpy's spin_until_future_complete slows down
-call after call, see DESIGN.md).
+call after call in rclpy 7.1.6).
 
     flock /tmp/affordance_cpu.lock python scripts/benchmark_predict_effect.py [--calls 1000]
 """

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_DIR = ROOT / "launch"
 PACKAGE = "affordance_ros"
 REQUIRED = ("sim_cell.launch.py", "hardware.launch.py", "record.launch.py")
-# the graph of DESIGN.md, in sim and on hardware (sim_bridge only in sim)
+# the node graph (docs/nodes.md), in sim and on hardware (sim_bridge only in sim)
 GRAPH = {"tactile_preprocessor", "range_features", "motion_controller", "primitive_discovery",
          "affordance_learner", "explorer", "session_recorder"}
 # what the launch files may import: module -> its classes

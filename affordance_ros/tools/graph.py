@@ -202,7 +202,7 @@ class GraphProbe:
     """An rclpy node in the test process, on its own context in the given domain.
 
     Spins with spin_once in bounded loops (spin_until_future_complete slows down call after
-    call in rclpy 7.1.6, see the design's environment facts).
+    call in rclpy 7.1.6).
     """
 
     def __init__(self, domain_id: int, name: str = "graph_probe"):

@@ -85,7 +85,7 @@ class HandConfig:
     thumb_lengths: tuple[float, ...] = (0.02, 0.045, 0.035, 0.030)  # base, proximal, mid, distal
     thumb_tilt: float = 0.35  # [rad] open thumb points this much from +y towards the fingers
     finger_link_mass: float = 0.04  # [kg] per finger link
-    joint_effort: float = 1.0  # [N m] per hand joint (design: ~1 N m, POSITION_CONTROL force)
+    joint_effort: float = 1.0  # [N m] per hand joint (POSITION_CONTROL force)
     # [rad/s] default hand setpoint ramp speed when a command gives none (the grasp reflex
     # streams its own targets ramped at omega and passes a higher cap)
     max_velocity: float = 1.0

@@ -221,7 +221,8 @@ class TrialObject:
 
 DEFAULT_TRIAL_OBJECT = TrialObject()
 """The default small object of Phase I: a 5 x 5 x 7 cm box standing at the object spot, 0.2 kg
-(the design's grasp-physics study object)."""
+(the object the grasp/hit physics is measured on: scripts/measure_grasp_threshold.py,
+scripts/reflex_timing.py)."""
 
 
 def placement_jitter(seed: int, jitter: float, yaw_jitter: float) -> tuple[float, float, float]:

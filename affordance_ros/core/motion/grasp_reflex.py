@@ -7,9 +7,9 @@ fires it after ~3 samples = 12 ms at 240 Hz); with `trigger_requires_binary = Fa
 `palm_contact` alone fires it. Finger contacts alone never fire it.
 
 Latching. Once fired, the fingers close towards the fist (cell.hand.FIST) at the closing
-speed omega [rad/s] per joint and keep closing after the palm loses contact (the design's
-latching reflex: the grasp/hit threshold is the race between omega and how long the object
-stays in reach). Disabling the reflex (at `disable_time`, or `disable()`) opens the hand at
+speed omega [rad/s] per joint and keep closing after the palm loses contact (a latching
+reflex: the grasp/hit threshold is the race between omega and how long the object stays in
+reach). Disabling the reflex (at `disable_time`, or `disable()`) opens the hand at
 `opening_speed`, also with an object inside (the paper's "release"); a disabled reflex never
 fires again in this execution.
 

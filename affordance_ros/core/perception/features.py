@@ -1,7 +1,6 @@
 """Result types and the flat object feature vector (paper Sec. II-B-2).
 
-Layout (FEATURE_LENGTH = 31 = 1 + 3 + 3 x 9; the paper and DESIGN.md say "30", which does not
-add up):
+Layout (FEATURE_LENGTH = 31 = 1 + 3 + 3 x 9; the paper says "30", which does not add up):
 
     [0]      visibility            1 = object seen, 0 = not (then every entry is 0)
     [1:4]    pos_x, pos_y, pos_z   object centre, camera optical frame [m]
