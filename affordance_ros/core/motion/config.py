@@ -30,12 +30,18 @@ class MotionConfig(Settings):
                                       "there)", lo=0.0, live=True)
     hold_duration: float = setting(0.5, "[s] still at the end of the withdraw (outcome "
                                    "settles)", lo=0.0, live=True)
-    touch_stop_hold: float = setting(1.0, "[s] still after a movement that ended on touch "
+    touch_stop_hold: float = setting(2.0, "[s] still after a movement that ended on touch "
                                      "(grasp): the reflex closes the hand meanwhile", lo=0.0,
                                      live=True)
-    # an abrupt halt let a pushed object slide off the palm
-    touch_stop_decel: float = setting(0.3, "[s] slowing down along the path to that stop",
+    # each 0.1 s of braking at V pushes the object V x 0.05 m further
+    touch_stop_decel: float = setting(0.05, "[s] slowing down along the path to that stop",
                                       lo=0.0, live=True)
+    touch_stop_on_contact: bool = setting(True, "a movement that ends when the touch turns "
+                                          "ON stops at the first contact (touch PENDING), "
+                                          "not 0.15 s later when ON is decided", live=True)
+    touch_stop_press: float = setting(0.005, "[m] during the hold the palm creeps this far "
+                                      "on along its path (stays on what it touched)", lo=0.0,
+                                      live=True)
     min_swing_duration: float = setting(0.4, "[s] lower bound of the reach / withdraw "
                                         "durations", lo=0.0, live=True)
     max_swing_duration: float = setting(4.0, "[s] upper bound of the reach / withdraw "
@@ -98,6 +104,7 @@ class MotionConfig(Settings):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         non_negative = ("prepare_duration", "hold_duration", "touch_stop_hold", "touch_stop_decel",
+                        "touch_stop_press",
                         "default_object_half_extent",
                         "palm_clearance", "approach_distance", "withdraw_distance",
                         "home_retreat_distance", "home_retreat_lift")

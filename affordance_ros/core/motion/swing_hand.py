@@ -55,6 +55,7 @@ from affordance_ros.core.motion.minimum_jerk import (
     profile,
     sample_times,
 )
+from affordance_ros.core.perception.tactile import TouchState
 
 BEHAVIOR_NAME = "swing_hand"
 
@@ -185,18 +186,23 @@ class SwingHandPlan:
         the object, the plan slows down along its path from plan time `t` and holds
         (`config`: MotionConfig touch_stop_hold / touch_stop_decel / trajectory_point_rate).
         The stopped plan, or None if the plan goes on; a plan stops once."""
-        if self.stop_touch_state < 0 or int(touch_state) != self.stop_touch_state or \
+        states = {self.stop_touch_state}
+        if self.stop_touch_state == int(TouchState.ON) and config.touch_stop_on_contact:
+            states.add(int(TouchState.PENDING))  # first contact, before ON is decided
+        if self.stop_touch_state < 0 or int(touch_state) not in states or \
                 self.direction_at(t) != Direction.TOWARDS_OBJECT:
             return None
         return self.stopped_at(t, config.touch_stop_hold, config.touch_stop_decel,
-                               config.trajectory_point_rate)
+                               config.trajectory_point_rate, config.touch_stop_press)
 
     def stopped_at(self, t: float, hold: float, decel: float = 0.0,
-                   point_rate: float = 60.0) -> SwingHandPlan:
+                   point_rate: float = 60.0, press: float = 0.0) -> SwingHandPlan:
         """This plan cut at plan time t (the movement ended on touch): the arm slows down
         along its planned path to rest within `decel` [s] (speed falling linearly, so it
         travels half as far as it would have at full speed), the phase in flight ends there,
-        the later ones are dropped, and a `hold` [s] still phase follows."""
+        the later ones are dropped, and a `hold` [s] phase follows in which the palm creeps
+        `press` [m] further along the path (keeping the palm on what it touched while the
+        hand closes)."""
         t = float(np.clip(t, 0.0, self.duration))
         decel = max(float(decel), 0.0)
         keep = self.times < t
@@ -220,17 +226,29 @@ class SwingHandPlan:
         phases[-1] = dataclasses.replace(phases[-1], end=t_end)
         phases.append(Phase("hold", t_end, t_end + max(float(hold), 0.0), Direction.NONE))
         times.append([phases[-1].end])
-        positions.append(positions[-1][-1:])
+        s_hold = self._path_time_after(path_times[-1], press) if press > 0 and hold > 0 \
+            else path_times[-1]
+        positions.append(np.array([[np.interp(s_hold, self.times, self.positions[:, j])
+                                    for j in range(self.positions.shape[1])]]))
         velocities.append(np.zeros((1, len(self.joint_names))))
         positions = np.concatenate(positions)
         velocities = np.concatenate(velocities)
         velocities[-2] = 0.0
-        path_times.append(path_times[-1])  # the hold
+        path_times.append(s_hold)  # the hold
         palms = np.vstack([self.palm_positions[keep], np.column_stack(
             [np.interp(path_times, self.times, self.palm_positions[:, k]) for k in range(3)])])
         return dataclasses.replace(self, phases=tuple(phases), times=np.concatenate(times),
                                    positions=positions, velocities=velocities,
                                    palm_positions=palms, stop_touch_state=-1)
+
+    def _path_time_after(self, s: float, distance: float) -> float:
+        """Plan time at which the planned palm has travelled `distance` [m] beyond plan time
+        `s` (the plan's end at most)."""
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(
+            np.diff(self.palm_positions, axis=0), axis=1))])
+        at = float(np.interp(s, self.times, arc))
+        return float(np.interp(at + distance, arc, self.times)) if arc[-1] > at \
+            else float(s)
 
     def trajectory_points(self, after: float = 0.0) -> list[dict]:
         """[{time_from_start, positions, velocities}] (joint_names order, t > `after`, times
