@@ -38,8 +38,9 @@ explorer:
       camera_noise: true         # batch mode: SR-4000 depth noise on f0 / f_after frames
       teleport_prepare: true     # batch mode: arm put at the grasp's start pose (no 2 s prepare)
       trajectory_point_rate: 20.0  # [Hz] batch mode: IK point rate of the grasp plan
-      observe_at: home           # f_after seen at: grasp_end (hand at the object) | home
-      self_filter: false         # batch mode: mask the robot's links in every frame
+      reach_object_height: true  # the grasp reaches at the perceived centre's height
+      observe_at: grasp_end      # f_after seen at: grasp_end (hand at the object) | home
+      self_filter: true          # batch mode: mask the robot's links in every frame
       behavior_signature: "open off->on reflex towards_object"   # the grasp, by its descriptor
     perception_timeout: 10.0     # [s wall] for a /perception/objects frame
     train_after_phase2: true     # call the learner's ~/train when Phase II is done

@@ -526,13 +526,14 @@ class GraphTrialCell:
         msg = await self.node.frame_after(settle)
         return Frame(self.node.seen_objects(msg), self.node.convolved_touch)
 
-    async def grasp(self, trial, behavior, target_xy, half_extent: float) -> Outcome:
+    async def grasp(self, trial, behavior, target, half_extent: float) -> Outcome:
         goal = ExecuteBehavior.Goal(behavior=behavior.name, parameters=[trial.alpha],
                                     execution_id=self.execution_id)
-        if target_xy is not None:
+        if target is not None:
             goal.use_target = True
-            goal.target.x, goal.target.y = float(target_xy[0]), float(target_xy[1])
-            goal.target.z = 0.0  # the primitive keeps its reach height
+            goal.target.x, goal.target.y = float(target[0]), float(target[1])
+            # z 0: the primitive keeps its reach height (the palm's lowest above the table)
+            goal.target.z = float(target[2]) if len(target) > 2 else 0.0
             goal.target_half_extent = float(half_extent)
         result = await self.node.execute(goal)
         return Outcome(result.summary, self.node.convolved_touch)

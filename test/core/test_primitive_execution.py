@@ -119,9 +119,10 @@ def test_grasp_then_carry_lifts_the_phase1_box(grasp):
 
 
 def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
-    from affordance_ros.core.phase2.exploration import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_trial
 
-    rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp)
+    rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp,
+                           Phase2Config(observe_at="home"))
     assert rec["stopped_on_touch"] and rec["reflex_triggered"]
     assert rec["status_after"] == "in_hand"
     assert rec["features_after"][0] > 0.2  # convolved touch at the grasp's end
@@ -131,13 +132,24 @@ def test_grasp_trial_stops_on_touch_and_carries_a_small_box_out_of_view(grasp):
 
 
 def test_a_carried_taller_box_is_out_of_view_at_home_too(grasp):
-    from affordance_ros.core.phase2.exploration import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_trial
 
     # Carried to the old home (the rest pose, palm over the table's corner) this box hung
     # inside the camera's table region and was still perceived.
-    rec = run_phase2_trial(_trial("box", (0.10, 0.10, 0.14)), grasp)
+    rec = run_phase2_trial(_trial("box", (0.10, 0.10, 0.14)), grasp,
+                           Phase2Config(observe_at="home"))
     assert rec["status_after"] == "in_hand"
     assert rec["features_after"][1] == 0.0
+
+
+def test_observed_at_the_grasp_end_a_small_box_is_held_where_it_stood(grasp):
+    from affordance_ros.core.phase2.exploration import run_phase2_trial
+
+    rec = run_phase2_trial(_trial("box", (0.08, 0.09, 0.12)), grasp)  # observe_at grasp_end
+    assert rec["observe_at"] == "grasp_end" and rec["reflex_triggered"]
+    assert rec["closure_at_grasp_end"] > 0.2  # the fingers closed on it ...
+    assert np.linalg.norm(rec["object_displacement_grasp_end"]) < 0.02  # ... where it stood
+    assert rec["features_after"][0] > 0.2 and rec["features_after"][1] == 1.0  # felt, seen
 
 
 def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp):

@@ -83,10 +83,13 @@ class Phase2Config(Settings):
     # 3x cheaper
     trajectory_point_rate: float = setting(20.0, "[Hz] batch mode: IK point rate of the "
                                            "grasp's palm line", lo=0.0)
-    observe_at: str = setting("home", "where f_after is observed: home (the arm beside the "
+    reach_object_height: bool = setting(True, "the grasp reaches at the perceived object "
+                                        "centre's height (false: the palm's lowest height "
+                                        "above the table, as in Phase I)")
+    observe_at: str = setting("grasp_end", "where f_after is observed: home (the arm beside the "
                               "table first) or grasp_end (the paper's: the hand still at the "
                               "object; needs the self-filter)")
-    self_filter: bool = setting(False, "batch mode: mask the robot's own links in every "
+    self_filter: bool = setting(True, "batch mode: mask the robot's own links in every "
                                 "frame, as range_features does")
     behavior_signature: str = setting(GRASP_SIGNATURE, "the discovered primitive Phase II "
                                       "executes, by its descriptor (select_primitive)")

@@ -84,7 +84,9 @@ class TrialCell(Protocol):
         frames are stored; the others only test that the scene stopped changing (a simulator
         may render them without sensor noise)."""
 
-    async def grasp(self, trial, behavior, target_xy, half_extent: float) -> Outcome: ...
+    async def grasp(self, trial, behavior, target, half_extent: float) -> Outcome:
+        """Execute `behavior` at `target`: the perceived object centre (x, y[, z]) [m] (z:
+        the palm reaches at that height), None = the object spot."""
 
     async def home(self) -> Outcome: ...
 
@@ -165,7 +167,7 @@ async def phase2_trial(cell: TrialCell, trial, grasp, config,
     if before_grasp is not None:
         await before_grasp(f0)
     target = None if o0 is None or o0.position_world is None else \
-        np.asarray(o0.position_world[:2], float)
+        np.asarray(o0.position_world[:3 if config.reach_object_height else 2], float)
     grasp_outcome = await cell.grasp(trial, grasp, target,
                                      half_extent_from_widths(() if o0 is None else o0.widths))
     truth_grasp = await cell.ground_truth()
@@ -270,19 +272,18 @@ class SimTrialCell:
                                  tuple(float(s.w) for s in o.surfaces)) for o in objects],
                      self.last_touch)
 
-    async def grasp(self, trial, behavior, target_xy, half_extent: float) -> Outcome:
+    async def grasp(self, trial, behavior, target, half_extent: float) -> Outcome:
         cfg, mcfg = self.config, self.motion
-        spot = self.object_spot
-        if target_xy is None:
-            target_xy = spot
+        if target is None:
+            target = self.object_spot
+        z = float(target[2]) if len(target) > 2 else mcfg.default_object_position[2]
         plan_cfg = dataclasses.replace(
             mcfg, trajectory_point_rate=cfg.trajectory_point_rate,
             prepare_duration=0.0 if cfg.teleport_prepare else mcfg.prepare_duration)
         try:
             plan = plan_primitive(self.cell.kinematics, behavior, trial.alpha, None, plan_cfg,
                                   start_configuration=self.cell.joint_state().positions[:7],
-                                  object_position=[float(target_xy[0]), float(target_xy[1]),
-                                                   mcfg.default_object_position[2]],
+                                  object_position=[float(target[0]), float(target[1]), z],
                                   object_half_extent=half_extent)
         except PlanningError as exc:
             raise TrialError(str(exc)) from exc
@@ -297,8 +298,9 @@ class SimTrialCell:
                         "stopped_on_touch": rec.plan is not plan,  # reach ended on touch ON
                         "touch_segments": [s.state.name for s in rec.touch_segments()],
                         "tactile_contact": bool(rec.contacts.any())})
-        summary = "grasped" if hand_closure(self.cell.joint_state().positions[7:]) > 0.2 \
-            else "hand open"
+        closure = hand_closure(self.cell.joint_state().positions[7:])
+        details["closure_at_grasp_end"] = round(float(closure), 4)
+        summary = "grasped" if closure > 0.2 else "hand open"
         return Outcome(summary, self.last_touch, details)
 
     async def home(self) -> Outcome:
