@@ -39,7 +39,10 @@ EFFECT_TOLERANCE = 1e-6  # |effect - (after - before)| allowed (float round trip
 
 
 __all__ = ["DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "RelationDataset",
-           "RelationRecord", "RelationWriter", "dataset_header", "read_relations"]
+           "RelationRecord", "RelationWriter", "dataset_header", "grasp_outcome_summary",
+           "read_relation_records", "read_relations"]
+
+STILL_DISTANCE = 0.02  # [m] an object the grasp moved less than this stood still
 
 
 def dataset_header(source: str = "", config: dict | None = None) -> dict:
@@ -241,3 +244,42 @@ def _check_record(d, what: str) -> None:
     for key in ("dimensions", "pose"):
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in obj[key]):
             raise DatasetError(f"{what}: object {key} must be finite numbers")
+
+
+def read_relation_records(path: str | Path) -> list[dict]:
+    """The dataset's records as written, the cell's outcome details (RelationRecord.extra,
+    stored beside the record's own keys) included; a torn last line is skipped."""
+    return read_jsonl(Path(path), DATASET_FORMAT).records
+
+
+def grasp_outcome_summary(records: Iterable[dict], still: float = STILL_DISTANCE) -> dict:
+    """Where the grasp left the objects, from the records' ground truth (outcome details
+    `object_displacement_grasp_end`, `status_grasp_end`, `tactile_contact`,
+    `closure_at_grasp_end`): per shape and "all", {n, still_share (moved < `still` m),
+    median_displacement [m], felt_share (a tactile zone touched the object), in_hand_share,
+    median_closure}. Records without ground truth are left out; {} when none has it."""
+    rows: dict[str, list[tuple]] = {}
+    for r in records:
+        ex = r.to_dict() if isinstance(r, RelationRecord) else r
+        disp = ex.get("object_displacement_grasp_end")
+        if disp is None:
+            continue
+        shape = (r.get("object") or {}).get("shape") or "unknown"
+        row = (float(np.linalg.norm(np.asarray(disp, float))),
+               bool(ex.get("tactile_contact", False)), ex.get("status_grasp_end") == "in_hand",
+               float(ex.get("closure_at_grasp_end", float("nan"))))
+        rows.setdefault(shape, []).append(row)
+        rows.setdefault("all", []).append(row)
+    out = {}
+    for name in [*SHAPES, "unknown", "all"]:
+        if name not in rows:
+            continue
+        a = np.asarray(rows[name], float)
+        closure = a[:, 3][np.isfinite(a[:, 3])]
+        out[name] = {"n": len(a), "still_share": float(np.mean(a[:, 0] < still)),
+                     "median_displacement": float(np.median(a[:, 0])),
+                     "felt_share": float(np.mean(a[:, 1] > 0)),
+                     "in_hand_share": float(np.mean(a[:, 2] > 0)),
+                     "median_closure": float(np.median(closure)) if closure.size
+                     else float("nan")}
+    return out
