@@ -9,6 +9,8 @@ from affordance_ros.core.phase2.dataset import (
     DatasetError,
     RelationRecord,
     RelationWriter,
+    grasp_outcome_summary,
+    read_relation_records,
     read_relations,
 )
 from affordance_ros.core.phase2.features import CHANNELS, ENTITY_LENGTH, entity_feature_names
@@ -48,6 +50,26 @@ def test_round_trip_and_resume(tmp_path):
     assert back.shape == ds.shape and back.behaviors() == ["grasp"]
     with pytest.raises(DatasetError, match="different settings"):
         RelationWriter(path, source="test", config={"n": 99})
+
+
+def test_grasp_outcomes_summarised_from_the_stored_ground_truth(tmp_path):
+    records = generate_dataset(4, seed=3).records()
+    moved = [(0.005, 0.0, 0.0), (0.0, 0.03, 0.0), (0.01, 0.01, 0.0), (0.2, 0.0, 0.0)]
+    for rec, disp, shape in zip(records, moved, ("box", "box", "sphere", "sphere")):
+        rec["object"]["shape"] = shape
+        rec.update(object_displacement_grasp_end=list(disp), tactile_contact=shape == "box",
+                   status_grasp_end="in_hand" if disp[0] == 0.01 else "on_table",
+                   closure_at_grasp_end=0.5)
+    write(tmp_path / "rel.jsonl", records)
+    back = read_relation_records(tmp_path / "rel.jsonl")
+    assert [r["object_displacement_grasp_end"] for r in back] == [list(d) for d in moved]
+    summary = grasp_outcome_summary(back)
+    assert list(summary) == ["box", "sphere", "all"]
+    assert summary["box"]["n"] == 2 and summary["box"]["still_share"] == 0.5
+    assert summary["sphere"]["in_hand_share"] == 0.5 and summary["sphere"]["felt_share"] == 0
+    assert summary["all"]["still_share"] == 0.5 and summary["all"]["median_closure"] == 0.5
+    assert summary["all"]["median_displacement"] == pytest.approx((0.03 + 0.01 * 2**0.5) / 2)
+    assert grasp_outcome_summary(generate_dataset(2, seed=3).records()) == {}
 
 
 def test_torn_last_line_is_reported_and_truncated_on_resume(tmp_path):

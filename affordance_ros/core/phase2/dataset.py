@@ -264,7 +264,7 @@ def grasp_outcome_summary(records: Iterable[dict], still: float = STILL_DISTANCE
         disp = ex.get("object_displacement_grasp_end")
         if disp is None:
             continue
-        shape = (r.get("object") or {}).get("shape") or "unknown"
+        shape = (ex.get("object") or {}).get("shape") or "unknown"
         row = (float(np.linalg.norm(np.asarray(disp, float))),
                bool(ex.get("tactile_contact", False)), ex.get("status_grasp_end") == "in_hand",
                float(ex.get("closure_at_grasp_end", float("nan"))))
