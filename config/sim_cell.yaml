@@ -53,6 +53,9 @@ hand:                              # Gifu-like, 23 cm wrist -> middle fingertip
   spinning_friction: 0.01
   restitution: 0.5                 # pair restitution = product (object 1.0 -> 0.5)
   joint_damping: 0.01
+  contact_stop: true               # compliant: a finger pushing an object off the palm stops ...
+  contact_lead: 0.02               # rad ... its setpoint frozen at most this ahead ...
+  contact_effort: 0.15             # N m ... held with at most this (wrapped/opposed: joint_effort)
 camera:                            # SR-4000-like
   width: 176
   height: 144

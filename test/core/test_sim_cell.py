@@ -1,5 +1,6 @@
 """SimCell: config, determinism, objects and their status, joint control, tactile, grasping."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -270,6 +271,31 @@ def test_fingers_hold_a_box_upside_down(fresh):
     (gt,) = fresh.object_ground_truth()
     assert gt.status == "in_hand" and len(gt.hand_zones) >= 2
     assert gt.position[2] < fresh.palm_pose()[0][2]  # hanging below the palm
+
+
+def _fist_on_a_wide_face(contact_stop: bool) -> float:
+    """Displacement [m] of a 30 cm wide box when the hand, its palm 4 mm off the box's near
+    face, closes to a fist."""
+    cfg = SimCellConfig()
+    cfg = dataclasses.replace(cfg, hand=dataclasses.replace(cfg.hand, contact_stop=contact_stop))
+    palm_forward = matrix_to_quaternion(frame_from_axes([1, 0, 0], [0, -1, 0]))
+    with SimCell(cfg) as cell:
+        cell.spawn_object("box", (0.2, 0.3, 0.2), mass=0.5, orientation=[0, 0, 0, 1])
+        cell.step(60)
+        (start,) = cell.object_ground_truth()
+        cell.set_arm_configuration(cell.inverse_kinematics(
+            start.position - [0.104, 0, 0], palm_forward))
+        cell.step(30)
+        cell.set_hand_targets(hand_vector(FIST), max_velocities=0.8)
+        cell.step(600)
+        (end,) = cell.object_ground_truth()
+    return float(np.linalg.norm(end.position - start.position))
+
+
+def test_compliant_fingers_rest_on_a_face_too_wide_to_wrap():
+    rigid, compliant = _fist_on_a_wide_face(False), _fist_on_a_wide_face(True)
+    assert rigid > 0.08  # position-controlled fingers curl into the face and shove the box
+    assert compliant < rigid / 2  # fingers that stop on it push it far less
 
 
 def test_grasp_8cm_box_from_the_table(fresh):

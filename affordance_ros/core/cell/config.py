@@ -96,6 +96,15 @@ class HandConfig:
     spinning_friction: float = 0.01
     restitution: float = 0.5  # pair restitution = product: palm 0.5 x object 1.0 = 0.5
     joint_damping: float = 0.01
+    # A compliant hand: a closing joint whose links press an object away from the palm, and
+    # no other hand link presses it from the opposite side, stops: its setpoint freezes at
+    # most `contact_lead` [rad] ahead of where it stood, held with at most `contact_effort`
+    # [N m], so fingers curling into a face too large to wrap rest on it instead of pushing
+    # it away; wrapped or opposed objects are squeezed with joint_effort. The table never
+    # stops them.
+    contact_stop: bool = True
+    contact_lead: float = 0.02  # [rad]
+    contact_effort: float = 0.15  # [N m]
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ import numpy as np
 import pybullet as p
 
 from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.geometry import quaternion_to_matrix
 from affordance_ros.core.cell.hand import (
     ARM_JOINT_NAMES,
     HAND_JOINT_NAMES,
@@ -39,6 +40,10 @@ from affordance_ros.core.cell.urdf import cell_urdf, table_urdf
 from affordance_ros.core.sim import objects as obj
 from affordance_ros.core.sim.camera import RangeCamera, RangeImage
 from affordance_ros.core.sim.trajectory_follower import TrajectoryFollower
+
+_TOUCH_DISTANCE = 0.002  # [m] a hand link this close to an object touches it (compliance)
+_OPPOSED = 0.5  # contact normals with a dot product below -this press from opposite sides
+_PUSH_AWAY = 0.5  # a contact pushing the object along the palm normal more than this
 
 __all__ = ["JointLimit", "JointState", "SimCell", "TactileReading", "TACTILE_ZONES"]
 
@@ -168,6 +173,21 @@ class SimCell(PyBulletClientOwner):
         self._hand_rate = np.full(len(HAND_JOINT_NAMES), h.max_velocity)
         self._hand_force = np.full(len(HAND_JOINT_NAMES), h.joint_effort)
         self._hand_ramping = False
+        # Compliant hand: the links each hand joint moves (itself and every link below it).
+        parent = {j: p.getJointInfo(self.robot, j, physicsClientId=c)[16]
+                  for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
+
+        def below(j: int) -> set[int]:
+            out = {j}
+            for child, par in parent.items():
+                if par == j:
+                    out |= below(child)
+            return out
+
+        self._hand_link_set = frozenset(hand_links) | frozenset(
+            li for j in self._hand_indices for li in below(j))
+        self._links_moved_by = [frozenset(below(j)) for j in self._hand_indices]
+        self._hand_freeze = np.full(len(HAND_JOINT_NAMES), np.nan)  # frozen setpoints
         # Step count of each zone's last contact (for tactile.hold_time).
         self._zone_last_step = np.full(len(TACTILE_ZONES), -(10**9))
 
@@ -186,6 +206,7 @@ class SimCell(PyBulletClientOwner):
         trajectory cancelled. Sim time keeps running."""
         self._follower = None
         self._zone_last_step[:] = -(10**9)
+        self._hand_freeze[:] = np.nan
         self.remove_objects()
         self.set_arm_configuration(self.config.arm.rest_pose)
         self.set_joint_configuration(HAND_JOINT_NAMES, hand_vector(OPEN_HAND))
@@ -311,6 +332,8 @@ class SimCell(PyBulletClientOwner):
                 # Hand joints go through the setpoint ramp (see _step_hand_ramp).
                 s = self._hand_slot[name]
                 self._hand_goal[s] = pos[k]
+                if pos[k] < self._hand_freeze[s]:  # opening past where it stopped on contact
+                    self._hand_freeze[s] = np.nan
                 self._hand_rate[s] = mv
                 self._hand_force[s] = float(frc[k]) if frc is not None else lim.effort
                 if teleport:
@@ -333,21 +356,72 @@ class SimCell(PyBulletClientOwner):
         iterations let fingers close up to ~50 % faster), yet the finger closing speed is what
         sets the paper's grasp/hit threshold. A servo-style setpoint ramp with velocity
         feed-forward makes the closing speed the commanded one."""
-        if not self._hand_ramping:
+        hand = self.config.hand
+        compliant = hand.contact_stop and bool(self._objects)
+        if not (self._hand_ramping or compliant):
             return
         dt = self.timestep
         step = np.clip(self._hand_goal - self._hand_cmd, -self._hand_rate * dt,
                        self._hand_rate * dt)
         self._hand_cmd += step
-        hand = self.config.hand
+        forces = self._comply(step) if compliant else self._hand_force
         n = len(self._hand_indices)
         p.setJointMotorControlArray(
             self.robot, self._hand_indices, p.POSITION_CONTROL,
             targetPositions=self._hand_cmd.tolist(), targetVelocities=(step / dt).tolist(),
-            forces=self._hand_force.tolist(), positionGains=[hand.position_gain] * n,
+            forces=forces.tolist(), positionGains=[hand.position_gain] * n,
             velocityGains=[hand.velocity_gain] * n, physicsClientId=self.client)
         if not np.any(step):
             self._hand_ramping = False  # goals reached; the last call holds them (zero speed)
+
+    def _comply(self, step: np.ndarray) -> np.ndarray:
+        """The compliant hand (hand.contact_stop): the motor torque cap of each hand joint
+        this step. A closing joint whose links press an object away from the palm (along the
+        palm's normal: a finger curling into a face too large to wrap) while no other hand
+        link presses it from the opposite side stops there: its setpoint freezes at most
+        hand.contact_lead ahead of where it stood, held with at most hand.contact_effort
+        (the finger rests on the object instead of pushing it away), until the object is
+        opposed (pinched, or pressed against the palm: squeezed with the full torque) or the
+        hand is commanded more open. Contacts that press the object sideways or back into
+        the palm (wrapping it) never stop a finger."""
+        hand = self.config.hand
+        touching = self._hand_links_touching()
+        if touching:
+            q = None
+            palm_normal = quaternion_to_matrix(self.palm_pose()[1])[:, 2]
+            for s, links in enumerate(self._links_moved_by):
+                mine = [(b, n) for li in links for b, n in touching.get(li, ())]
+                # contact normals point from the object at the link: the push is along -n
+                if not mine or max(-float(np.dot(n, palm_normal)) for _, n in mine) \
+                        <= _PUSH_AWAY:
+                    continue
+                if any(float(np.dot(n, m)) < -_OPPOSED
+                       for li, contacts in touching.items() if li not in links
+                       for b2, m in contacts for b, n in mine if b2 == b):
+                    self._hand_freeze[s] = np.nan  # opposed: squeeze
+                elif np.isnan(self._hand_freeze[s]):
+                    q = self.hand_positions() if q is None else q
+                    if self._hand_cmd[s] > q[s]:  # closing onto it
+                        self._hand_freeze[s] = min(self._hand_cmd[s], q[s] + hand.contact_lead)
+        frozen = ~np.isnan(self._hand_freeze)
+        if not frozen.any():
+            return self._hand_force
+        self._hand_cmd[frozen] = np.minimum(self._hand_cmd[frozen], self._hand_freeze[frozen])
+        step[frozen] = 0.0
+        return np.where(frozen, np.minimum(self._hand_force, hand.contact_effort),
+                        self._hand_force)
+
+    def _hand_links_touching(self) -> dict[int, list[tuple[int, np.ndarray]]]:
+        """Hand link -> [(object body, contact normal on the object, pointing at the link)]
+        of the last step's contacts with objects, closer than _TOUCH_DISTANCE (a finger that
+        waited for the contact force would already have struck the object); the table never
+        stops a finger."""
+        out: dict[int, list] = {}
+        for cp in p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            if cp[2] in self._objects and cp[3] in self._hand_link_set and \
+                    cp[8] <= _TOUCH_DISTANCE:
+                out.setdefault(cp[3], []).append((cp[2], np.asarray(cp[7], float)))
+        return out
 
     def follow_trajectory(self, joint_names: Sequence[str], points: Sequence,
                           start_time: float | None = None) -> TrajectoryFollower:
