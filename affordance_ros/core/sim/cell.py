@@ -357,7 +357,9 @@ class SimCell(PyBulletClientOwner):
         sets the paper's grasp/hit threshold. A servo-style setpoint ramp with velocity
         feed-forward makes the closing speed the commanded one."""
         hand = self.config.hand
-        compliant = hand.contact_stop and bool(self._objects)
+        # compliance acts while fingers close, or hold where they stopped on contact
+        compliant = hand.contact_stop and bool(self._objects) and (
+            self._hand_ramping or not np.isnan(self._hand_freeze).all())
         if not (self._hand_ramping or compliant):
             return
         dt = self.timestep
@@ -398,7 +400,9 @@ class SimCell(PyBulletClientOwner):
                 if any(float(np.dot(n, m)) < -_OPPOSED
                        for li, contacts in touching.items() if li not in links
                        for b2, m in contacts for b, n in mine if b2 == b):
-                    self._hand_freeze[s] = np.nan  # opposed: squeeze
+                    if not np.isnan(self._hand_freeze[s]):
+                        self._hand_freeze[s] = np.nan  # opposed: squeeze
+                        self._hand_ramping = True
                 elif np.isnan(self._hand_freeze[s]):
                     q = self.hand_positions() if q is None else q
                     if self._hand_cmd[s] > q[s]:  # closing onto it
