@@ -59,8 +59,20 @@ def test_full_report(outputs, tmp_path):
               {"object": "box 0.30x0.30x0.30 m", "predicted": "pushed",
                "outcome": "the effect falls in a combination discarded as unpredictable",
                "match": False, "outcome categorised": False}]
+    from affordance_ros.core.phase2.dataset import RelationWriter
+    from affordance_ros.core.phase2.synthetic import generate_dataset
+
+    relations = tmp_path / "relations.jsonl"
+    with RelationWriter(relations) as w:  # ground truth of 3 grasps: 1 box still, 2 moved
+        for rec, shape, moved in zip(generate_dataset(3, seed=4).records(),
+                                     ("box", "box", "sphere"), (0.01, 0.05, 0.30)):
+            rec["object"]["shape"] = shape
+            rec.update(object_displacement_grasp_end=[moved, 0.0, 0.0], tactile_contact=True,
+                       status_grasp_end="on_table", closure_at_grasp_end=0.4)
+            w.append(rec)
     rep = write_report(tmp_path / "report", phase1_dir=outputs["phase1"],
-                       phase2_dir=outputs["phase2"], scene_png=outputs["scene"],
+                       phase2_dir=outputs["phase2"], relations=relations,
+                       scene_png=outputs["scene"],
                        config={"preset": "quick", "phase2": {"boxes": 10, "seed": 0}},
                        timings={"Phase I": 12.3, "phase1_graph_executions": 30,
                                 "total": 40.0},
@@ -92,6 +104,11 @@ def test_full_report(outputs, tmp_path):
     assert ("| grasp | open | off->on |" in md) and (
         ("found" if grasp else "**missing**") in md.split("| grasp | open | off->on |")[1]
         .split("\n")[0])
+
+    # where the grasp left the objects, per shape and in total
+    assert rep.headline["grasp_still_share"] == pytest.approx(1 / 3)
+    assert "| box | 2 | 50 % | 3.0 | 100 % | 0.4 |" in md
+    assert "| all | 3 | 33 % | 5.0 |" in md
 
     # the paper's values stand beside ours
     assert "0.22 m/s" in md and "2200 / 600" in md and "~5 %" in md

@@ -328,7 +328,8 @@ def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dic
         scene = None
     bench = Path("output/benchmarks/benchmarks.json")
     rep = write_report(out / "report", phase1_dir=dirs["phase1"], phase2_dir=dirs["phase2"],
-                       scene_png=scene, config=config, timings=timings,
+                       relations=dirs["explorer"] / "relations.jsonl", scene_png=scene,
+                       config=config, timings=timings,
                        benchmarks=bench if bench.exists() else None, predict_checks=checks)
     for k, v in rep.headline.items():
         log(f"  {k}: {v}")

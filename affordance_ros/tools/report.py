@@ -11,13 +11,15 @@
 
     python -m affordance_ros.tools.report --phase1 DIR --phase2 DIR --out DIR
         [--scene PNG | --demo-scene] [--benchmarks benchmarks.json] [--timings timings.json]
-        [--config run.json|run.yaml] [--predict-checks checks.json]
+        [--config run.json|run.yaml] [--predict-checks checks.json] [--relations relations.jsonl]
 
 Inputs (each optional; a missing one gives its section a "not run" line, never an error):
 * phase1_dir: what `phase1_batch` / primitive_discovery write (primitives.json, table_i.csv,
   figure5_open.png, figure5_clenched.png, executions.jsonl for the grasp/hit threshold);
 * phase2_dir: what `core.phase2.learning.write_reports` writes (summary.md,
   table2_channels.csv, table3_categories.csv, confusion_matrix.csv/.png, learning_curve.csv/.png);
+* relations: the Phase II relations.jsonl (its simulator ground truth: where the grasp left
+  the objects; no table for a dataset without it);
 * scene_png: a figure from `core.report.scene_figure` (render_scene_figure / demo_scene_figure);
 * config: any (nested) dict; timings: {stage: seconds} (a value may also be a dict with
   "seconds" and other fields); benchmarks: benchmarks.json of `scripts/benchmark` (path, its
@@ -39,6 +41,11 @@ from pathlib import Path
 
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase1.exploration import load_phase1_dataset
+from affordance_ros.core.phase2.dataset import (
+    STILL_DISTANCE,
+    grasp_outcome_summary,
+    read_relation_records,
+)
 from affordance_ros.core.report.doc import Doc
 from affordance_ros.core.report.paper import paper_reference
 from affordance_ros.core.report.scene_figure import demo_scene_figure
@@ -297,11 +304,31 @@ def matches_paper_category(name: str, paper_name: str) -> bool:
     return base in (paper_name, f"{paper_name} and moved")
 
 
-def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report) -> None:
+def _grasp_outcomes(doc: Doc, relations, rep: Report) -> None:
+    """Where the grasp left the objects (ground truth of a simulated run's relation
+    instances); nothing when the dataset has none (hardware) or is absent."""
+    if relations is None or not Path(relations).is_file():
+        return
+    summary = grasp_outcome_summary(read_relation_records(relations))
+    if not summary:
+        return
+    rep.headline["grasp_still_share"] = summary["all"]["still_share"]
+    doc.table(["shape", "trials", f"moved < {100 * STILL_DISTANCE:.0f} cm",
+               "median moved [cm]", "felt (tactile)", "hand closure (median)"],
+              [[name, row["n"], f"{100 * row['still_share']:.0f} %",
+                f"{100 * row['median_displacement']:.1f}", f"{100 * row['felt_share']:.0f} %",
+                _fmt(row["median_closure"], 2)] for name, row in summary.items()],
+              "Where the grasp left the objects (simulator ground truth at the grasp's end; "
+              "the paper's \"grasped\" leaves the object in place)")
+
+
+def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report,
+                    relations=None) -> None:
     doc.heading(2, "3. Phase II: effect categories (Tables II-III)")
     if phase2_dir is None or not (phase2_dir / "table3_categories.csv").is_file():
         doc.not_run("Phase II learning (no table3_categories.csv)")
         rep.not_run.append("phase2")
+        _grasp_outcomes(doc, relations, rep)
         return
     head = phase2_headline(phase2_dir)
     t2 = read_csv_rows(phase2_dir / "table2_channels.csv")
@@ -348,6 +375,7 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report)
     doc.table(["paper category", "here", "details"], rows,
               f"Table III side by side (effect categories; {len(cats)} here, "
               f"{len(paper['table_iii'])} in the paper)")
+    _grasp_outcomes(doc, relations, rep)
 
     acc, accp = head.get("accuracy"), head.get("accuracy_perfect")
     if acc is not None:
@@ -468,7 +496,7 @@ def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
 
 # ------------------------------------------------------------------------------------- API
 
-def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, scene_png=None,
+def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, scene_png=None,
                  config: dict | None = None, timings: dict | None = None, benchmarks=None,
                  predict_checks: list[dict] | None = None, paper: dict | None = None,
                  title: str = "affordance_ros run report", embed_images: bool = True) -> Report:
@@ -481,7 +509,7 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, scene_png=None,
     body = Doc(out)
     _section_config(body, config, timings, rep)
     _section_phase1(body, Path(phase1_dir) if phase1_dir else None, ref, rep)
-    _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep)
+    _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep, relations)
     _section_scene(body, scene_png, rep)
     _section_predict(body, predict_checks, rep)
     _section_benchmarks(body, load_benchmarks(benchmarks), rep)
@@ -500,6 +528,8 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, scene_png=None,
               "accuracy": "effect prediction, balanced test accuracy",
               "accuracy_perfect": "... with perfect object information",
               "accuracy_resplits": "effect prediction, mean over further balanced splits",
+              "grasp_still_share": f"grasps that left the object within "
+                                   f"{100 * STILL_DISTANCE:.0f} cm (ground truth)",
               "predict_checks": "live /predict_effect matched the executed grasp"}
     doc.table(["headline", "value"],
               [[labels[k], _fmt(rep.headline[k])] for k in labels if k in rep.headline]
@@ -537,6 +567,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timings", help="JSON {stage: seconds} (or timings.json with 'stages')")
     ap.add_argument("--config", help="run configuration, JSON or YAML")
     ap.add_argument("--predict-checks", help="JSON list of {object, predicted, outcome, match}")
+    ap.add_argument("--relations", help="Phase II relations.jsonl (where the grasp left the "
+                    "objects, from its simulator ground truth)")
     ap.add_argument("--no-embed", action="store_true", help="HTML references figures/ instead")
     args = ap.parse_args(argv)
     try:
@@ -550,7 +582,8 @@ def main(argv=None) -> int:
         if isinstance(timings, dict) and isinstance(timings.get("stages"), dict):
             timings = timings["stages"]
         rep = write_report(args.out, phase1_dir=args.phase1, phase2_dir=args.phase2,
-                           scene_png=scene, config=_load_mapping(args.config), timings=timings,
+                           relations=args.relations, scene_png=scene,
+                           config=_load_mapping(args.config), timings=timings,
                            benchmarks=args.benchmarks,
                            predict_checks=_load_mapping(args.predict_checks),
                            embed_images=not args.no_embed)
