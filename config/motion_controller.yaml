@@ -9,7 +9,7 @@ motion_controller:
     trajectory_point_rate: 60.0    # Hz JointTrajectory point spacing
     prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
     hold_duration: 0.5             # s still after the withdraw (outcome settles)
-    touch_stop_hold: 2.0           # s still after a primitive stopped on touch (grasp closes)
+    touch_stop_hold: 1.0           # s still after a primitive stopped on touch (grasp closes)
     touch_stop_decel: 0.05         # s slowing down along the path to that stop
     touch_stop_on_contact: true    # stop at the first contact (PENDING), not when ON is decided
     touch_stop_press: 0.005        # m the palm creeps on along its path during the hold

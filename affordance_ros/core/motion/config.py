@@ -30,7 +30,7 @@ class MotionConfig(Settings):
                                       "there)", lo=0.0, live=True)
     hold_duration: float = setting(0.5, "[s] still at the end of the withdraw (outcome "
                                    "settles)", lo=0.0, live=True)
-    touch_stop_hold: float = setting(2.0, "[s] still after a movement that ended on touch "
+    touch_stop_hold: float = setting(1.0, "[s] still after a movement that ended on touch "
                                      "(grasp): the reflex closes the hand meanwhile", lo=0.0,
                                      live=True)
     # each 0.1 s of braking at V pushes the object V x 0.05 m further
