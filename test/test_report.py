@@ -152,6 +152,35 @@ def test_scene_figure_and_threshold(outputs):
     assert 0.05 < thr["threshold"] < 0.45  # slow swings grasp, fast ones do not
 
 
+def test_graph_run_counts_and_threshold_from_its_executions(outputs, tmp_path):
+    """A graph run's records carry no simulator object status and its primitives' metadata no
+    Phase I config: the counts come from executions.jsonl, "grasped" from the touch held ON."""
+    from affordance_ros.tools.report import grasp_threshold, write_report
+
+    src, p1 = outputs["phase1"], tmp_path / "phase1"
+    p1.mkdir()
+    lines = (src / "executions.jsonl").read_text().splitlines()
+    records = [json.loads(line) for line in lines[1:]]
+    for r in records:
+        r["outcome"].pop("object_status", None)
+    (p1 / "executions.jsonl").write_text("\n".join([lines[0], *map(json.dumps, records)]) + "\n")
+    prims = json.loads((src / "primitives.json").read_text())
+    prims["metadata"].pop("phase1", None)
+    (p1 / "primitives.json").write_text(json.dumps(prims))
+    for name in ("table_i.csv", "figure5_open.png", "figure5_clenched.png"):
+        (p1 / name).write_bytes((src / name).read_bytes())
+
+    by_status = grasp_threshold(src / "executions.jsonl")
+    by_touch = grasp_threshold(p1 / "executions.jsonl")
+    assert by_touch is not None and 0.05 < by_touch["threshold"] < 0.45
+    assert by_touch["trials"] == by_status["trials"]
+    assert abs(by_touch["grasped"] - by_status["grasped"]) <= 0.1 * by_status["trials"]
+    md = write_report(tmp_path / "r", phase1_dir=p1).markdown.read_text()
+    n_open = sum(r["hand_state"] == "open" for r in records)
+    assert f"({n_open} open, {len(records) - n_open} clenched, seed " in md
+    assert "here **" in md.split("Grasp/hit speed threshold")[1].split("\n")[0]
+
+
 def test_cli(outputs, tmp_path):
     from affordance_ros.tools.report import main
 

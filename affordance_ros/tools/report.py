@@ -39,6 +39,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from affordance_ros.core.perception.tactile import TouchState
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase1.exploration import load_phase1_dataset
 from affordance_ros.core.phase2.dataset import (
@@ -91,10 +92,32 @@ def load_benchmarks(benchmarks) -> dict | None:
         return {"error": f"cannot read {p}: {exc}"}
 
 
+def _held_at_end(record: dict) -> bool:
+    status = (record.get("outcome") or {}).get("object_status")
+    if status is not None:
+        return status == "in_hand"
+    touch = record.get("touch_state") or []
+    return bool(touch) and int(touch[-1]) == int(TouchState.ON)
+
+
+def _execution_counts(dataset_path: Path) -> dict:
+    """{open_trials, clenched_trials, seed} of a Phase I executions.jsonl as executed (the
+    primitives' metadata of a graph run does not carry them); {} when unreadable."""
+    try:
+        ds = load_phase1_dataset(dataset_path)
+    except (ValueError, OSError):
+        return {}
+    hands = [r["hand_state"] for r in ds.records]
+    return {"open_trials": hands.count("open"), "clenched_trials": hands.count("clenched"),
+            "seed": ds.config.seed}
+
+
 def grasp_threshold(dataset_path: Path) -> dict | None:
     """Grasp / no-grasp split of the open-hand, reflex-enabled Phase I trials: the speed V
     that best separates "object in the hand at the end" (slow) from the rest (a one-split
-    decision stump); with the bracketing speeds, the errors and the counts."""
+    decision stump); with the bracketing speeds, the errors and the counts. "In the hand" is
+    the simulator's object status where the record has it (batch), else the touch still ON
+    when the execution ended (graph executions, hardware)."""
     if not dataset_path.is_file():
         return None
 
@@ -102,8 +125,7 @@ def grasp_threshold(dataset_path: Path) -> dict | None:
         ds = load_phase1_dataset(dataset_path)
     except (ValueError, OSError):
         return None
-    pts = sorted((float(r["spec"]["speed"]), r.get("outcome", {}).get("object_status")
-                  == "in_hand") for r in ds.records
+    pts = sorted((float(r["spec"]["speed"]), _held_at_end(r)) for r in ds.records
                  if r["hand_state"] == "open" and not r["spec"]["disable_reflex"])
     if len(pts) < 2 or all(g for _, g in pts) or not any(g for _, g in pts):
         return None
@@ -232,7 +254,7 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
     for p in primitives:
         if p.label:
             by_label.setdefault((p.label, p.hand_state), []).append(p)
-    p1 = meta.get("phase1", {})
+    p1 = meta.get("phase1") or _execution_counts(phase1_dir / "executions.jsonl")
     doc.para(f"{meta.get('executions', '?')} swing-hand executions ({p1.get('open_trials', '?')}"
              f" open, {p1.get('clenched_trials', '?')} clenched, seed {p1.get('seed', '?')}); "
              f"**{len(primitives)} primitives** discovered "
