@@ -2,8 +2,8 @@
 phrases, no dates of runs and no documents outside the repository. A measured figure names the
 command that measures it, not when it was measured.
 
-"session" alone is product vocabulary (a recorded MCAP session, session_recorder, the pytest
-session), and so is "stop" (stop_on_touch, an emergency stop, a stop 100 ms late): only
+"session" alone is product vocabulary (a recorded MCAP session, session_recorder), and so is
+"stop" (stop_on_touch, an emergency stop, the reach braking to a stop within 50 ms): only
 numbered ones and the phrases below count. The patterns are written so that this file's own
 source does not match them, so it is checked like every other file.
 """
@@ -22,11 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 UNIT = r"(?:ms|s|sec|min|h|Hz|%|mm|cm|m|rad|N)"
 PATTERNS = {
     # a numbered session, stop or work period (also hyphenated, or a list of numbers with
-    # slashes); not a duration or size such as "a stop 100-200 ms late"
+    # slashes); not a duration or size such as "braking to a stop 50-100 ms after contact"
     "numbered work period": re.compile(
         r"\b(?:sessions?|stops?|work\s+periods?)[\s-]#?\d+(?![.\d])"
         rf"(?!\s*(?:[-\u2013]\s*\d+(?:\.\d+)?\s*)?{UNIT}\b)", re.IGNORECASE),
-    "CI-run": re.compile(r"\bCI\s+(?:run|job|of)\b", re.IGNORECASE),  # not "CI runs .ci/run"
+    "CI-run": re.compile(r"\bCI\s+(?:run|job|of)\b", re.IGNORECASE),  # not "a CI runner"
     "outside design document": re.compile(
         r"DESIGN(?:\.md|\s*\u00a7)|\bthe\s+design(?:'s|\s+doc(?:ument)?s?\b)|[(]design:",
         re.IGNORECASE),
@@ -71,8 +71,10 @@ def test_patterns_tell_history_from_product_text():
                f"this {s}'s machine", "work" + " period 2", "measured on 2026" + "-03-14"]
     product = ["stop_on_touch", "a touch stop", "an emergency stop", "stops on first contact",
                "session_recorder", "a recording session", "the whole session (MCAP)",
-               "the session's Phase I batch", "a stop 100-200 ms late", "a 0.1 s stop",
-               "CI runs `.ci/run`", "stop 0.5 s after touch", "sessions/run1",
+               "the recorded session's Phase I executions",
+               "braking to a stop 50-100 ms after contact", "a 0.05 s stop",
+               "a CI runner executes `.ci/run`", "the reach stops 0.05 s after contact",
+               "session/metadata.yaml",
                "the paper's 30 miscounts"]
     assert [t for t in history if not history_lines(t)] == []
     assert [(t, history_lines(t)) for t in product if history_lines(t)] == []
