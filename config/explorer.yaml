@@ -34,7 +34,7 @@ explorer:
       observe_hold: 0.3          # [s] still before the first f_after frame
       stable_tolerance: 0.01     # f_after: consecutive frames' features differ less than this
       stable_interval: 0.2       # [s] between the frames compared
-      max_observe_time: 2.0      # [s] give up waiting for the scene to settle
+      max_observe_time: 8.0      # [s] give up waiting for the scene to settle (a ball rolls off in 4-8 s)
       camera_noise: true         # batch mode: SR-4000 depth noise on f0 / f_after frames
       teleport_prepare: true     # batch mode: arm put at the grasp's start pose (no 2 s prepare)
       trajectory_point_rate: 20.0  # [Hz] batch mode: IK point rate of the grasp plan

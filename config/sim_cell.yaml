@@ -51,6 +51,7 @@ hand:                              # Gifu-like, 23 cm wrist -> middle fingertip
   velocity_gain: 1.0
   lateral_friction: 1.0
   spinning_friction: 0.01
+  rolling_friction: 0.0008         # soft pads: pair lever 1 mm with objects (a ball on wood: 0.09 mm)
   restitution: 0.5                 # pair restitution = product (object 1.0 -> 0.5)
   joint_damping: 0.01
   contact_stop: true               # compliant: a finger pushing an object off the palm stops ...
@@ -79,7 +80,7 @@ objects:
   mass_min: 0.05
   mass_max: 2.0
   lateral_friction: 0.9
-  rolling_friction: 0.001
+  rolling_friction: 0.0003         # lever [m] x table friction 0.3: a hard ball on a hard top
   spinning_friction: 0.001
   restitution: 1.0                 # x hand 0.5 = 0.5 (hits knock objects away), x table 0 = 0
   cylinder_lying_probability: 0.5
@@ -90,4 +91,5 @@ tactile:
   include_environment: true        # table/floor contacts count as touch (objects always do)
   min_normal_force: 0.0
   hold_time: 0.02                  # s a zone stays on after its last contact (skin relaxation)
+  palm_skin_links: [arm_link_5, arm_link_6, arm_link_7]  # wrist/forearm skin felt as the palm zone
 object_spot: [0.65, 0.0]           # x, y on the table top; z = table height

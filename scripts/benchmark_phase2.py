@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.dataset import grasp_outcome_summary
 from affordance_ros.core.phase2.exploration import (
     PRESETS,
     Phase2Config,
@@ -53,8 +54,54 @@ def channel_summary(clustering) -> dict:
         final = ch.attempts[-1]
         text = f"{ks[0]}" if len(ks) == 1 or ks[0] == final.k else f"{ks[0]} -> {final.k}"
         out[ch.name] = {"k": text, "accepted": bool(ch.accepted),
+                        "accepted_k": int(final.k) if ch.accepted else None,
                         "final_ovr": [round(float(a), 3) for a in final.ovr_accuracies]}
     return out
+
+
+def figures_table(runs: list[dict]) -> str:
+    """One Markdown table: a row per figure, a column per seed, then over seeds and the
+    paper's value."""
+    def row(name, cells, over, paper):
+        return f"| {name} | " + " | ".join(cells) + f" | {over} | {paper} |"
+
+    lines = ["| figure | " + " | ".join(f"seed {r['seed']}" for r in runs)
+             + " | over seeds | paper |", "|---|" + "---|" * (len(runs) + 2)]
+    for ch, paper in PAPER_TABLE_II.items():
+        cells = [(f"{r['channels'][ch]['k']}" + ("" if r["channels"][ch]["accepted"]
+                                                  else " (rejected)"))
+                 if ch in r["channels"] else "not clustered" for r in runs]
+        accepted = PAPER["table_ii"][ch][1]
+        same = sum(r["channels"].get(ch, {}).get("accepted_k") == accepted for r in runs)
+        lines.append(row(f"Table II {ch}: k", cells, f"{same} of {len(runs)} accept as many "
+                         "as the paper", paper if accepted is None else
+                         f"{paper} ({accepted} accepted)"))
+    for name in PAPER_TABLE_III:
+        cells = [str(next((n for label, n in r["categories"] if label == name), "-"))
+                 for r in runs]
+        found = sum(c != "-" for c in cells)
+        lines.append(row(f"Table III {name}: members", cells,
+                         f"found in {found} of {len(runs)}", "found"))
+    others = [", ".join(f"{label} [{n}]" for label, n in r["categories"]
+                        if label not in PAPER_TABLE_III) or "-" for r in runs]
+    lines.append(row("other categories", others, "", "none"))
+    for key, name, paper, fmt in (
+            ("categorised_share", "instances in kept categories", ">= 0.80 (target)", ".3f"),
+            ("computed_accuracy", "balanced accuracy, computed features", ">= 0.85 (target)",
+             ".3f"),
+            ("perfect_accuracy", "balanced accuracy, perfect object information",
+             "computed + ~0.05", ".3f"),
+            ("grasp_still_share", "objects moved < 2 cm by the grasp's end",
+             ">= 0.50 (target)", ".3f"),
+            ("n_test", "held-out test instances", "600", ".0f"),
+            ("trials_per_minute", "trials/min", "-", ".0f")):
+        values = [None if r.get(key) is None else float(r[key]) for r in runs]
+        cells = ["-" if v is None else f"{v:{fmt}}" for v in values]
+        known = [v for v in values if v is not None and np.isfinite(v)]
+        over = (f"{np.mean(known):{fmt}} ({min(known):{fmt}}-{max(known):{fmt}})"
+                if known else "-")
+        lines.append(row(name, cells, over, paper))
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -120,6 +167,10 @@ def main(argv=None) -> int:
             "perfect_accuracy": (round(r.perfect.test_balanced_accuracy, 3)
                                  if r.perfect else None),
             "n_train": int(len(r.train_index)), "n_test": int(len(r.test_index)),
+            "categorised_share": round(r.model.training["instances_categorised"]
+                                       / max(r.model.training["instances"], 1), 3),
+            "grasp_still_share": round(grasp_outcome_summary(rows).get("all", {}).get(
+                "still_share", float("nan")), 3),
             "resplits": resplits,
         }
         for key in ("computed", "perfect"):
@@ -130,27 +181,8 @@ def main(argv=None) -> int:
         runs.append(run)
         print(json.dumps(run), flush=True)
 
-    print("\n| channel | paper (Table II) | " + " | ".join(f"seed {r['seed']}" for r in runs)
-          + " |")
-    print("|---|---|" + "---|" * len(runs))
-    for ch, paper in PAPER_TABLE_II.items():
-        cells = [f"{r['channels'][ch]['k']}" + ("" if r["channels"][ch]["accepted"]
-                                                 else " (rejected)")
-                 if ch in r["channels"] else "not clustered" for r in runs]
-        print(f"| {ch} | {paper} | " + " | ".join(cells) + " |")
-    print(f"\nTable III, paper: {', '.join(PAPER_TABLE_III)}")
-    for r in runs:
-        cats = ", ".join(f"{name} [{n}]" for name, n in r["categories"])
-        gap = (r["perfect_accuracy"] - r["computed_accuracy"]) if r["perfect_accuracy"] else None
-        print(f"seed {r['seed']}: {cats}; balanced accuracy {r['computed_accuracy']:.3f} "
-              f"computed, {r['perfect_accuracy']} perfect (perfect - computed "
-              f"{gap:+.3f}); train {r['n_train']} / test {r['n_test']}; "
-              f"{r['trials_per_minute']} trials/min")
-        if "computed_resplit_mean" in r:
-            print(f"  over {len(r['resplits'])} more balanced splits: computed "
-                  f"{r['computed_resplit_mean']:.3f} +- {r['computed_resplit_sd']:.3f}, perfect "
-                  f"{r.get('perfect_resplit_mean', float('nan')):.3f} +- "
-                  f"{r.get('perfect_resplit_sd', float('nan')):.3f}")
+    print()
+    print(figures_table(runs))
     summary = out / f"benchmark_phase2{'_' + variant if variant else ''}.json"
     summary.write_text(json.dumps(
         {"preset": args.preset, "workers": args.workers, "grasp": grasp.name,

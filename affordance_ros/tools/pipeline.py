@@ -53,12 +53,14 @@ PRESETS = {
     # affordance_learner settings that differ from config/affordance_learner.yaml
     # (smoke: every stage and node on the fewest trials that still give a grasp and two
     # predictable categories, for the test suite; its categories are not the paper's. With
-    # --seed 551 its 12 open swings hold 6 slow grasps and 5 fast hits, and a lower
-    # predictability bar (0.6) keeps two or more categories from 100 trials on)
+    # --seed 551 its 12 open swings hold 6 slow grasps and 5 fast hits; from its 151 trials
+    # two channel clusters at most (k_max 2) and a lower predictability bar (0.7) give two
+    # categories, touched or not, predicted at ~0.86; k_max 5 split the touch into five
+    # levels that no predictor told apart on 25 test instances)
     "smoke": dict(p1_graph=(12, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=150,
                   p2_graph=1, checks=1,
-                  learning={"accuracy_threshold": 0.6, "resplits": 0, "perfect_baseline": False,
-                            "learning_curve": [100]}),
+                  learning={"accuracy_threshold": 0.7, "k_max": 2, "resplits": 0,
+                            "perfect_baseline": False, "learning_curve": [100]}),
     # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,
     # V 0.09 m/s, that seed 0's graph executions give; 350 left one. 17 open swings hold 4
     # clean slow grasps: with 10 the grasp group had 2 plus a raced V 0.31 swing, and the

@@ -162,3 +162,43 @@ def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp)
     assert np.linalg.norm(rec["object_displacement"][:2]) < 0.05
     # still seen from home, and not carried there (C after is the touch at the grasp's end)
     assert rec["features_after"][1] == 1.0 and rec["touch_at_home"] == 0.0
+
+
+@pytest.mark.parametrize("skin", [True, False])
+def test_the_wrist_skin_feels_a_wide_box_the_palm_cannot_reach(grasp, skin):
+    import dataclasses
+
+    from affordance_ros.core.cell.config import SimCellConfig
+    from affordance_ros.core.phase2.exploration import Phase2Trial, run_phase2_trial
+
+    # A 31 x 34 x 27 cm box turned 10 degrees: the wrist (radius 4-5 cm, 2.5-3.5 cm proud of
+    # the palm) meets its face before the palm does.
+    trial = Phase2Trial(0, "box", (0.314, 0.336, 0.266), (0.0, 0.0, 0.0915, 0.9958), -0.211, 5)
+    base = SimCellConfig()
+    links = base.tactile.palm_skin_links if skin else ()
+    sim = dataclasses.replace(base, tactile=dataclasses.replace(base.tactile,
+                                                                palm_skin_links=links))
+    rec = run_phase2_trial(trial, grasp, sim_config=sim)
+    moved = np.linalg.norm(rec["object_displacement_grasp_end"][:2])
+    if skin:  # felt at once: the reach stops on it
+        assert rec["stopped_on_touch"] and rec["tactile_contact"] and moved < 0.02
+    else:  # never felt: the reach runs its course and shoves the box on
+        assert not rec["tactile_contact"] and moved > 0.1
+
+
+@pytest.mark.parametrize("rolling_friction", [0.0003, 0.001])
+def test_a_pushed_ball_rolls_off_the_table_out_of_view(grasp, rolling_friction):
+    import dataclasses
+
+    from affordance_ros.core.cell.config import SimCellConfig
+    from affordance_ros.core.phase2.exploration import run_phase2_trial
+
+    base = SimCellConfig()
+    sim = dataclasses.replace(base, objects=dataclasses.replace(
+        base.objects, rolling_friction=rolling_friction))
+    rec = run_phase2_trial(_trial("sphere", (0.3,), alpha=0.0), grasp, sim_config=sim)
+    assert rec["features_before"][1] == 1.0
+    if rolling_friction < 0.001:  # a hard ball on a hard top (the default): gone
+        assert rec["status_after"] == "fallen" and rec["features_after"][1] == 0.0
+    else:  # a lever 3x longer stops it on the table, still seen
+        assert rec["status_after"] == "on_table" and rec["features_after"][1] == 1.0

@@ -39,6 +39,12 @@ def test_yaml_equals_defaults_and_rejects_unknown_keys():
     assert SimCellConfig.from_dict(SimCellConfig().to_dict()) == SimCellConfig()
 
 
+def test_a_palm_skin_on_a_link_the_robot_lacks_is_refused():
+    cfg = SimCellConfig.from_dict({"tactile": {"palm_skin_links": ["arm_link_7", "wrist_cam"]}})
+    with pytest.raises(ValueError, match=r"palm_skin_links.*wrist_cam"):
+        SimCell(cfg)
+
+
 def snapshot(c):
     return [(o.shape, o.dimensions, o.position.round(9).tolist(), o.status)
             for o in c.object_ground_truth()]

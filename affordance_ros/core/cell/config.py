@@ -94,6 +94,9 @@ class HandConfig:
     velocity_gain: float = 1.0
     lateral_friction: float = 1.0
     spinning_friction: float = 0.01
+    # Soft finger pads resist rolling: pair lever = object rolling x 1.0 + object lateral 0.9
+    # x this = 1 mm, so a held box does not pivot out of the fingers as a ball rolls on wood.
+    rolling_friction: float = 0.0008
     restitution: float = 0.5  # pair restitution = product: palm 0.5 x object 1.0 = 0.5
     joint_damping: float = 0.01
     # A compliant hand: a closing joint whose links press an object away from the palm, and
@@ -140,7 +143,10 @@ class ObjectConfig:
     mass_min: float = 0.05
     mass_max: float = 2.0
     lateral_friction: float = 0.9
-    rolling_friction: float = 0.001
+    # Bullet's rolling friction is a lever arm [m], combined as this x the table's lateral
+    # friction (0.3): 0.09 mm, c = 0.0005-0.002 for 40-8 cm balls, a hard ball on a hard top.
+    # 0.001 (c = 0.0015-0.008) stopped every pushed sphere within 40 cm, on the table.
+    rolling_friction: float = 0.0003
     spinning_friction: float = 0.001
     # Pair restitution = product: 0.5 with the hand (a rubber palm hitting a wooden box, so a
     # fast swing knocks the object away), 0 with the table and the floor (no bouncing).
@@ -158,6 +164,11 @@ class TactileConfig:
     # [s] a zone stays "on" this long after its last contact, like a skin that relaxes after a
     # tap: a rigid-body bounce lasts one 4 ms step, a real touch sensor sees ~10-20 ms.
     hold_time: float = 0.02
+    # Links whose contacts the palm zone feels too: a skin over the wrist and forearm. The
+    # simulated wrist (radius 4-5 cm) stands 2.5-3.5 cm proud of the palm's inner surface
+    # (half-thickness 1.5 cm), so on a wide face it touches before the palm; without a skin
+    # the reach never feels it and pushes the object on.
+    palm_skin_links: tuple[str, ...] = ("arm_link_5", "arm_link_6", "arm_link_7")
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,7 @@ class Phase2Config(Settings):
     stable_tolerance: float = setting(0.01, "f_after = the first frame whose features moved "
                                       "less than this", lo=0.0)
     stable_interval: float = setting(0.2, "[s] between the frames compared", lo=0.0)
-    max_observe_time: float = setting(2.0, "[s] give up waiting for the scene to settle",
+    max_observe_time: float = setting(8.0, "[s] give up waiting for the scene to settle",
                                       lo=0.0)
     camera_noise: bool = setting(True, "batch mode: SR-4000 depth noise on the f0 / f_after "
                                  "frames")

@@ -31,6 +31,7 @@ from affordance_ros.core.cell.hand import (
     HAND_JOINT_NAMES,
     OPEN_HAND,
     PALM_FRAME,
+    PALM_ZONE,
     TACTILE_ZONES,
     hand_vector,
 )
@@ -155,6 +156,12 @@ class SimCell(PyBulletClientOwner):
         self._indices = np.array([self._joint_index[n] for n in self.joint_names])
         self._zone_links = np.array([self._link_index[z] for z in TACTILE_ZONES])
         self._zone_of_link = {int(li): k for k, li in enumerate(self._zone_links)}
+        unknown = [n for n in cfg.tactile.palm_skin_links if n not in self._link_index]
+        if unknown:
+            raise ValueError(f"tactile.palm_skin_links: no such link(s) {unknown}")
+        palm_zone = TACTILE_ZONES.index(PALM_ZONE)
+        for name in cfg.tactile.palm_skin_links:
+            self._zone_of_link[self._link_index[name]] = palm_zone
         self._palm_link = self._link_index[PALM_FRAME]
 
         h = cfg.hand
@@ -162,7 +169,8 @@ class SimCell(PyBulletClientOwner):
         hand_links += [int(x) for x in self._zone_links]
         for li in sorted(set(hand_links)):
             p.changeDynamics(self.robot, li, lateralFriction=h.lateral_friction,
-                             spinningFriction=h.spinning_friction, restitution=h.restitution,
+                             spinningFriction=h.spinning_friction,
+                             rollingFriction=h.rolling_friction, restitution=h.restitution,
                              physicsClientId=c)
 
         # Hand setpoint ramp state, HAND_JOINT_NAMES order (see _step_hand_ramp).
