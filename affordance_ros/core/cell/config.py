@@ -95,7 +95,8 @@ class HandConfig:
     lateral_friction: float = 1.0
     spinning_friction: float = 0.01
     # Soft finger pads resist rolling: pair lever = object rolling x 1.0 + object lateral 0.9
-    # x this = 1 mm, so a held box does not pivot out of the fingers as a ball rolls on wood.
+    # x this = 1 mm, so a held box does not pivot out of the fingers (with the objects' 0.3 mm
+    # alone, the 8 cm top-down grasp-and-lift dropped its box).
     rolling_friction: float = 0.0008
     restitution: float = 0.5  # pair restitution = product: palm 0.5 x object 1.0 = 0.5
     joint_damping: float = 0.01
