@@ -3,7 +3,7 @@ phrases, no dates of runs and no documents outside the repository. A measured fi
 command that measures it, not when it was measured.
 
 "session" alone is product vocabulary (a recorded MCAP session, session_recorder), and so is
-"stop" (stop_on_touch, an emergency stop, the reach braking to a stop within 50 ms): only
+"stop" (stop_on_touch, an emergency stop, the reach's stop on first contact): only
 numbered ones and the phrases below count. The patterns are written so that this file's own
 source does not match them, so it is checked like every other file.
 """
@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 UNIT = r"(?:ms|s|sec|min|h|Hz|%|mm|cm|m|rad|N)"
 PATTERNS = {
     # a numbered session, stop or work period (also hyphenated, or a list of numbers with
-    # slashes); not a duration or size such as "braking to a stop 50-100 ms after contact"
+    # slashes); not the word followed by a duration or size (a number, or a range, and a unit)
     "numbered work period": re.compile(
         r"\b(?:sessions?|stops?|work\s+periods?)[\s-]#?\d+(?![.\d])"
         rf"(?!\s*(?:[-\u2013]\s*\d+(?:\.\d+)?\s*)?{UNIT}\b)", re.IGNORECASE),
@@ -72,7 +72,7 @@ def test_patterns_tell_history_from_product_text():
     product = ["stop_on_touch", "a touch stop", "an emergency stop", "stops on first contact",
                "session_recorder", "a recording session", "the whole session (MCAP)",
                "the recorded session's Phase I executions",
-               "braking to a stop 50-100 ms after contact", "a 0.05 s stop",
+               f"braking to a {st} 50-100 ms after contact", f"a 0.05 s {st}",
                "a CI runner executes `.ci/run`", "the reach stops 0.05 s after contact",
                "session/metadata.yaml",
                "the paper's 30 miscounts"]
