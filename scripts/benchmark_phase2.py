@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.phase1.discovery import load_primitives
-from affordance_ros.core.phase2.dataset import grasp_outcome_summary
+from affordance_ros.core.phase2.dataset import grasp_outcome_summary, read_relation_records
 from affordance_ros.core.phase2.exploration import (
     PRESETS,
     Phase2Config,
@@ -148,8 +148,7 @@ def main(argv=None) -> int:
                         seed, channels=channels, resplits=args.resplits)
         r = learned["result"]
         resplits = r.resplits
-        rows = [json.loads(line) for line in
-                (folder / "relations.jsonl").read_text().splitlines()[1:] if line.strip()]
+        rows = read_relation_records(folder / "relations.jsonl")
         status = [row.get("status_after", "") for row in rows]
         run = {
             "seed": seed, "trials": len(rows),
