@@ -5,6 +5,7 @@ carry primitives execute through motion_controller."""
 
 import json
 
+import numpy as np
 import pytest
 
 pytestmark = [pytest.mark.graph, pytest.mark.sim]
@@ -21,9 +22,9 @@ def test_phase1_graph_matches_batch(smoke_pipeline, tmp_path):
     """Seed 551, 12 open + 3 clenched (the smoke preset): 6 slow open swings (V <= 0.14 m/s,
     reflex on) that grasp and carry, 5 fast ones (V >= 0.6) that hit, and two at V ~0.37 where
     grasp vs. hit is a race that one physics step of timing difference between the two modes
-    can flip. So grasp (7 in the batch), carry (6) and hit (5) all clear the noise filter
-    (min_group_count 3) with a margin of 2 or more executions in either mode
-    (scripts/measure_grasp_threshold.py measures the race)."""
+    can flip (scripts/measure_grasp_threshold.py measures the race). The graph finds grasp,
+    carry and hit, and every swing outside the race makes the same first contact as in the
+    batch."""
     from affordance_ros.core.phase1.discovery import discover_primitives, load_primitives
     from affordance_ros.core.phase1.exploration import (
         Phase1Config,
@@ -60,22 +61,46 @@ def test_phase1_graph_matches_batch(smoke_pipeline, tmp_path):
               (out / "explorer" / "phase1_trials.jsonl").read_text().splitlines()[1:]]
     assert len(trials) == n_trials and all(t["success"] for t in trials)
 
-    # same trials, same primitive signatures as the batch mode. The two modes' physics differ
-    # by DDS timing (a reflex sample later, a trajectory start a step off; more so on a loaded
-    # machine, where a starved controller's setpoint burst can also knock a held box out), so
-    # a group right at the noise filter (min_group_count = 3 executions) may pass in one mode
-    # only: such borderline groups are tolerated (however many: that number depends on the
-    # load), nothing with a margin is.
+    # same trials, same primitives as the batch mode. The two modes' physics differ by DDS
+    # timing (a reflex sample later, a trajectory start a step off; more so on a loaded
+    # machine, where a starved controller's setpoint burst can also knock a held box out of
+    # the hand during the carry), so which groups clear the noise filter (3 executions) is
+    # load-dependent and not compared. What must agree is what each swing's first contact
+    # did (grasped: touch ON, hit: ONF, or no contact), trial by trial, except the swings in
+    # the grasp-vs-hit race band (V 0.25-0.5 m/s, scripts/measure_grasp_threshold.py), where
+    # one physics step of timing decides it.
     assert {("open", "off", "on", True, "towards_object"),  # grasp
             ("open", "on", "on", True, "towards_self"),  # carry
             ("open", "off", "onf", True, "towards_object")} <= signatures(graph)  # hit
-    by_sig = {**{s: p for p in batch for s in [signatures([p]).pop()]},
-              **{s: p for p in graph for s in [signatures([p]).pop()]}}
-    differing = signatures(graph) ^ signatures(batch)
-    assert all(by_sig[s].execution_count <= 4 for s in differing), (
-        f"graph only: {signatures(graph) - signatures(batch)}, "
-        f"batch only: {signatures(batch) - signatures(graph)}; "
-        f"executions: {[(s, by_sig[s].execution_count) for s in differing]}")
+    batch_contacts = first_contacts(load_phase1_dataset(tmp_path / "batch" /
+                                                        "executions.jsonl"))
+    graph_contacts = first_contacts(stored)
+    assert batch_contacts.keys() == graph_contacts.keys()
+    outside_race = [k for k, (v, _) in batch_contacts.items() if not 0.25 <= v <= 0.5]
+    assert len(outside_race) >= 10
+    differing = {k: (batch_contacts[k], graph_contacts[k][1]) for k in outside_race
+                 if batch_contacts[k][1] != graph_contacts[k][1]}
+    assert not differing, f"execution: ((V, batch's first contact), graph's): {differing}"
+    kinds = {c for _, c in batch_contacts.values()}
+    assert {"ON", "ONF"} <= kinds, kinds  # the comparison sees grasps and hits
+
+
+def first_contacts(dataset) -> dict:
+    """execution id -> (V, the touch state of the execution's first contact: ON, ONF or
+    none)."""
+    from affordance_ros.core.perception.tactile import TouchState
+    from affordance_ros.core.phase1.discovery import DiscoveryConfig, touch_states
+
+    out = {}
+    for r in dataset.records:
+        series = r["series"]
+        states = touch_states(np.asarray(series["binary"], bool), np.asarray(series["t"]),
+                              DiscoveryConfig().onf_duration)
+        touched = states[states != int(TouchState.OFF)]
+        out[series["execution_id"]] = (
+            float(series["parameters"]["V"]), TouchState(int(touched[0])).name if touched.size
+            else "none")
+    return out
 
 
 def published_primitives(bag):
