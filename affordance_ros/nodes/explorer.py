@@ -505,6 +505,8 @@ class GraphTrialCell:
     place the object, /perception/objects and /tactile/signal perceive it, the
     motion_controller's action executes the grasp and `home`."""
 
+    ends_with_trial = False  # the next trial starts where this one left the arm
+
     def __init__(self, explorer: Explorer, execution_id: int):
         self.node = explorer
         self.execution_id = execution_id

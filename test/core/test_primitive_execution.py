@@ -154,9 +154,10 @@ def test_observed_at_the_grasp_end_a_small_box_is_held_where_it_stood(grasp):
 
 
 def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp):
-    from affordance_ros.core.phase2.exploration import run_phase2_trial
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_trial
 
-    rec = run_phase2_trial(_trial("box", (0.1, 0.35, 0.2)), grasp)
+    rec = run_phase2_trial(_trial("box", (0.1, 0.35, 0.2)), grasp,
+                           Phase2Config(home_after_observe=True))
     assert rec["stopped_on_touch"] and rec["status_after"] == "on_table"
     # the reach used to end past the centre: ~half the 10 cm depth + the approach overshoot
     assert np.linalg.norm(rec["object_displacement"][:2]) < 0.05
@@ -202,3 +203,54 @@ def test_a_pushed_ball_rolls_off_the_table_out_of_view(grasp, rolling_friction):
         assert rec["status_after"] == "fallen" and rec["features_after"][1] == 0.0
     else:  # a lever 3x longer stops it on the table, still seen
         assert rec["status_after"] == "on_table" and rec["features_after"][1] == 1.0
+
+
+def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
+    """The batch's shortcut (observe_until rest, no home move after f_after) against the
+    full-length protocol (frames, then home) on the same 8 seeded trials of the default
+    schedule (boxes, cylinders, 2 spheres): the same effect words (describe_effect) wherever
+    the frames saw the object at rest, centres within the camera noise, and 35 % fewer
+    physics steps. Seed 3's trial 3 is a ball the frames call still at 1-2 cm/s (centre
+    moved < stable_tolerance in stable_interval): it rolls on and off the table, which
+    the rest protocol waits for."""
+    from affordance_ros.core.phase2.effects import describe_effect
+    from affordance_ros.core.phase2.exploration import (
+        Phase2Config,
+        phase2_trials,
+        run_phase2_trial,
+    )
+
+    trials = phase2_trials(Phase2Config(seed=3))[:8]
+    assert {t.shape for t in trials} == {"box", "cylinder", "sphere"}
+    full = Phase2Config(seed=3, observe_until="frames", home_after_observe=True)
+    records = {name: [run_phase2_trial(t, grasp, cfg) for t in trials]
+               for name, cfg in (("frames", full), ("rest", Phase2Config(seed=3)))}
+    agree = 0
+    for a, b in zip(records["frames"], records["rest"]):
+        assert a["home"].startswith("home") and b["home"] == "not run"
+        assert b["settled"]  # every object came to rest or left within max_observe_time
+        same = describe_effect(a["effect"]) == describe_effect(b["effect"])
+        agree += same
+        if a["status_after"] != "moving":
+            assert same, (a["trial"], describe_effect(a["effect"]), describe_effect(b["effect"]))
+            assert a["features_after"][1] == b["features_after"][1]
+            if b["features_after"][1]:
+                assert np.linalg.norm(np.subtract(a["features_after"][2:5],
+                                                  b["features_after"][2:5])) < 0.02
+    assert agree >= 7
+    steps = {name: sum(r["sim_time"] for r in recs) for name, recs in records.items()}
+    assert steps["rest"] < 0.65 * steps["frames"], steps
+
+
+def test_frames_agree_when_the_centre_stays_put_whatever_the_pixel_counts():
+    from affordance_ros.core.perception.features import FEATURE_LENGTH
+    from affordance_ros.core.phase2.trial import object_moved
+
+    a = np.zeros(FEATURE_LENGTH)
+    a[:8] = [1.0, 0.1, 0.2, 1.5, 900.0, 0.2, 0.1, 0.0]
+    b = a.copy()
+    b[1] += 0.003  # sensor noise on the centre ...
+    b[4] = 870.0  # ... and 30 pixels fewer on its largest surface
+    assert object_moved(a, b) == pytest.approx(0.003)
+    b[0] = 0.0  # gone: no longer comparable
+    assert object_moved(a, b) == float("inf")

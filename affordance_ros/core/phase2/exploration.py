@@ -4,10 +4,9 @@ Every trial places one object of random size (size_min..size_max per dimension) 
 orientation at the fixed reachable spot, perceives it (range image -> Algorithm 1 features),
 executes the grasp primitive b(alpha) with a random approach direction alpha (its reach stops
 once the touch is ON, as the grasp's Phase I segments ended), notes the touch when the grasp
-ends, brings the arm to its home pose (beside the table, out of the camera's table view; a
-grasped object comes along), and perceives again once the features stop changing. f_after =
-(the touch at the grasp's end, the object features seen from home): the camera cannot see the object
-through the hand, and the hand no longer feels it at home unless it carried it. The
+ends, and perceives again once the scene is still, the hand still at the object (the robot
+self-filter keeps it out of the features; `observe_at: home` observes from the home pose
+instead). f_after = (the touch at the grasp's end, the object features seen then). The
 relation instance <effect, entity, behaviour(alpha)> is f_after - f0 with f = (C, object
 features) (core.phase2.features); the simulator's ground truth (shape, dimensions, pose) is
 stored beside it as the "perfect object information" baseline. Trials are seeded from (run
@@ -32,6 +31,7 @@ from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
     OBSERVE_AT,
+    OBSERVE_UNTIL,
     SimTrialCell,
     TrialError,
     phase2_trial,
@@ -68,11 +68,24 @@ class Phase2Config(Settings):
     home_duration: float = setting(1.0, "[s] batch mode: joint move to the home pose after "
                                    "the grasp's retreat", lo=0.0)
     observe_hold: float = setting(0.3, "[s] still before the first f_after frame", lo=0.0)
-    stable_tolerance: float = setting(0.01, "f_after = the first frame whose features moved "
-                                      "less than this", lo=0.0)
-    stable_interval: float = setting(0.2, "[s] between the frames compared", lo=0.0)
+    stable_tolerance: float = setting(0.01, "[m] observe by frames: f_after = the first frame "
+                                      "whose object centre moved less than this (and that "
+                                      "sees it as the frame before did)", lo=0.0)
+    stable_interval: float = setting(0.5, "[s] between the frames compared (long enough for a "
+                                     "rolling object to move beyond the sensor noise)", lo=0.0)
     max_observe_time: float = setting(8.0, "[s] give up waiting for the scene to settle",
                                       lo=0.0)
+    observe_until: str = setting("rest", "batch mode: how settling and observing end: rest "
+                                 "(every object slower than the cell's objects.moving_speed / "
+                                 "moving_angular_speed for rest_time, or gone below the table "
+                                 "top; camera frames only for f0 and f_after) or frames (two "
+                                 "frames stable_interval apart agree, as the node graph does)")
+    rest_time: float = setting(0.1, "[s] observe_until rest: how long the objects stay below "
+                               "the moving speeds", lo=0.0)
+    home_after_observe: bool = setting(False, "batch mode, observe_at grasp_end: move the arm "
+                                       "home after f_after (false: the trial ends at f_after; "
+                                       "every batch trial has a fresh cell, so no later step "
+                                       "needs the arm at home)")
     camera_noise: bool = setting(True, "batch mode: SR-4000 depth noise on the f0 / f_after "
                                  "frames")
     # the free-space prepare move is 2 s of the ~6 s trial
@@ -103,6 +116,9 @@ class Phase2Config(Settings):
             raise ValueError("trajectory_point_rate must be > 0")
         if not 0 <= self.alpha_max < math.pi / 2:
             raise ValueError("alpha_max must be in [0, pi/2)")
+        if self.observe_until not in OBSERVE_UNTIL:
+            raise ValueError(f"observe_until must be one of {', '.join(OBSERVE_UNTIL)}, got "
+                             f"{self.observe_until!r}")
         if self.observe_at not in OBSERVE_AT:
             raise ValueError(f"observe_at must be one of {', '.join(OBSERVE_AT)}, got "
                              f"{self.observe_at!r}")

@@ -36,8 +36,10 @@ from affordance_ros.core.perception.tactile import TouchPerception
 from affordance_ros.core.phase2.dataset import RelationRecord
 from affordance_ros.core.phase2.features import entity_vector
 from affordance_ros.core.sim import SimCell
+from affordance_ros.core.sim.objects import half_height
 
 OBSERVE_AT = ("grasp_end", "home")
+OBSERVE_UNTIL = ("rest", "frames")
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,12 @@ class TrialError(RuntimeError):
 
 class TrialCell(Protocol):
     object_spot: Sequence[float]  # (x, y) [m] where trial objects stand
+    # True for a cell that is discarded after one trial (the batch's): the arm need not go
+    # home after f_after (Phase2Config.home_after_observe)
+    ends_with_trial: bool
+    # A cell that knows its bodies' velocities (the simulator) may also have
+    #   async def until_rest(min_time, max_time, rest_time) -> (waited [s], at_rest)
+    # for Phase2Config.observe_until = rest; the others are observed by frames.
 
     async def place(self, trial) -> list[float] | None:
         """Put the trial's object at the spot (or wait for an operator); its ground-truth
@@ -128,16 +136,33 @@ def half_extent_from_widths(widths, lo: float = 0.03, hi: float = 0.3) -> float:
     return float(np.clip(max(widths) / 2, lo, hi)) if widths else lo
 
 
-def feature_change(a, b) -> float:
-    """Largest absolute difference of two object feature vectors (stability test)."""
-    return float(np.max(np.abs(np.asarray(a, float) - np.asarray(b, float))))
+def object_moved(a, b) -> float:
+    """How far the object's centre [m] moved between two object feature vectors; inf when it
+    appeared or vanished. The centre averages hundreds of points, so sensor noise moves it by
+    millimetres, while single pixel counts and normals change from frame to frame."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a[0] != b[0]:
+        return float("inf")
+    return float(np.linalg.norm(a[1:4] - b[1:4]))
+
+
+def observes_rest(cell: TrialCell, config) -> bool:
+    """Settle and observe end on the objects' rest (not on camera frames) in this trial."""
+    return config.observe_until == "rest" and hasattr(cell, "until_rest")
 
 
 async def observe_stable(cell: TrialCell, config, first_settle: float):
-    """f_after's object: perceive until two frames `stable_interval` apart agree (the scene
-    stopped changing) or `max_observe_time` passed; then one recorded frame.
-    Returns (object or None, waited [s], settled)."""
+    """f_after's object: perceive until two frames `stable_interval` apart agree (the object
+    is seen in both or in neither, its centre moved less than `stable_tolerance`) or
+    `max_observe_time` passed; then one recorded frame. With `observe_until` rest on a cell
+    that detects rest, that frame is taken once the objects are at rest instead.
+    Returns (object or None, waited [s] after first_settle, settled)."""
     spot = cell.object_spot
+    if observes_rest(cell, config):
+        waited, settled = await cell.until_rest(first_settle, first_settle +
+                                                config.max_observe_time, config.rest_time)
+        final = select_object((await cell.perceive(0.0, record=True)).objects, spot)
+        return final, max(waited - first_settle, 0.0), settled
     prev = object_feature_vector(select_object(
         (await cell.perceive(first_settle, record=False)).objects, spot))
     waited = 0.0
@@ -145,7 +170,7 @@ async def observe_stable(cell: TrialCell, config, first_settle: float):
         frame = await cell.perceive(config.stable_interval, record=False)
         waited += config.stable_interval
         cur = object_feature_vector(select_object(frame.objects, spot))
-        if feature_change(cur, prev) < config.stable_tolerance or \
+        if object_moved(cur, prev) < config.stable_tolerance or \
                 waited >= config.max_observe_time:
             break
         prev = cur
@@ -160,7 +185,11 @@ async def phase2_trial(cell: TrialCell, trial, grasp, config,
     perceiving and acting (the live /predict_effect checks). Raises TrialError."""
     pose0 = await cell.place(trial)
     await cell.reset_touch()
-    frame0 = await cell.perceive(config.settle_time, record=True)
+    settle = config.settle_time
+    if observes_rest(cell, config):  # at most settle_time, less once the object is at rest
+        await cell.until_rest(0.0, config.settle_time, config.rest_time)
+        settle = 0.0
+    frame0 = await cell.perceive(settle, record=True)
     o0 = select_object(frame0.objects, cell.object_spot)
     f0 = entity_vector(frame0.touch, object_feature_vector(o0))
     truth0 = await cell.ground_truth()
@@ -178,7 +207,8 @@ async def phase2_trial(cell: TrialCell, trial, grasp, config,
         obj1, waited, settled = await observe_stable(cell, config, config.observe_hold)
     truth1 = await cell.ground_truth()
     if config.observe_at != "home":
-        home = await cell.home()
+        home = (await cell.home() if config.home_after_observe or not cell.ends_with_trial
+                else Outcome("not run", grasp_outcome.touch))
     # C after = the touch when the grasp ended, the hand still on the object.
     f_after = entity_vector(grasp_outcome.touch, object_feature_vector(obj1))
     extra = {"grasp": grasp_outcome.summary, "home": home.summary, "observe_at":
@@ -235,6 +265,9 @@ class SimTrialCell:
         self.touch = TouchPerception()
         self.last_touch = 0.0  # convolved C of the last executed sample
 
+    ends_with_trial = True
+    rest_check_period = 1 / 60  # [s] between two rest tests (4 physics steps at 240 Hz)
+
     def __enter__(self) -> SimTrialCell:
         return self
 
@@ -245,6 +278,40 @@ class SimTrialCell:
         n = int(round(seconds / self.cell.timestep))
         if n > 0:
             self.cell.step(n)
+
+    def objects_at_rest(self) -> bool:
+        """Every object slower than objects.moving_speed and moving_angular_speed, or gone:
+        wholly below the table top (out of the camera's view of the table)."""
+        table_top, limits = self.cell.config.table.height, self.cell.config.objects
+        for o in self.cell.object_ground_truth():
+            if o.position[2] + half_height(o.shape, o.dimensions, o.orientation) < table_top:
+                continue
+            if np.linalg.norm(o.linear_velocity) > limits.moving_speed or \
+                    np.linalg.norm(o.angular_velocity) > limits.moving_angular_speed:
+                return False
+        return True
+
+    async def until_rest(self, min_time: float, max_time: float, rest_time: float
+                         ) -> tuple[float, bool]:
+        """Step physics for at least `min_time` and at most `max_time` [s] from now, until
+        the objects have been at rest (objects_at_rest) for `rest_time`. Returns (waited [s],
+        at rest)."""
+        cell = self.cell
+        start, check = cell.step_count, max(1, int(round(self.rest_check_period /
+                                                         cell.timestep)))
+        self._step_for(min_time)
+        last = start + int(round(max_time / cell.timestep))
+        still_since = None
+        while True:
+            if self.objects_at_rest():
+                still_since = cell.step_count if still_since is None else still_since
+                if (cell.step_count - still_since) * cell.timestep >= rest_time - 1e-9:
+                    return (cell.step_count - start) * cell.timestep, True
+            else:
+                still_since = None
+            if cell.step_count >= last:
+                return (cell.step_count - start) * cell.timestep, False
+            cell.step(min(check, last - cell.step_count))
 
     async def place(self, trial) -> list[float]:
         self.cell.spawn_object(trial.shape, trial.dimensions, orientation=trial.orientation)
