@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """Exploration throughput in batch mode (in-process PyBullet, no DDS): Phase I swing-hand
 executions/min (core.phase1.exploration.run_phase1_batch) and Phase II grasp trials/min
-(core.phase2.exploration.run_phase2_batch), each with 1 and 2 worker processes, median over --runs.
+(core.phase2.exploration.run_phase2_batch), each with 1 and 2 local worker processes and with
+Ray on 2 workers (a local Ray started for the run; skipped without the extra,
+requirements-cluster.txt), median over --runs.
 
 Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
 trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered
 from this benchmark's Phase I datasets (plus an extra 40-trial Phase I run if they hold no
 grasp). Phase II also prints its physics floor: how long pybullet.stepSimulation takes in
-the 1-worker runs (in-process), i.e. trials/min if nothing but physics cost time.
+the 1-worker runs (in-process), i.e. trials/min if nothing but physics cost time, the median
+physics steps of a trial, and the projected wall time of the paper's 2800 trials.
 
     source scripts/env.sh && flock /tmp/affordance_cpu.lock \
         python scripts/benchmark_exploration.py [--runs 3] [--phase1-trials 20] [--phase2-trials 12]
@@ -36,18 +39,24 @@ from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 GRASP_SIGNATURE = "open off->on reflex towards_object"
 
 
-def phase1_runs(trials: int, runs: int, workers: list[int], tmp: Path) -> tuple[dict, list]:
-    rates = {w: [] for w in workers}
+def setups(workers: list[int], ray: bool) -> list[tuple[str, str, int]]:
+    """(figure key, backend, workers): every local worker count, then Ray on the largest."""
+    out = [(str(w), "local", w) for w in workers]
+    return out + ([(f"ray_{max(workers)}", "ray", max(workers))] if ray else [])
+
+
+def phase1_runs(trials: int, runs: int, runs_on: list, tmp: Path) -> tuple[dict, list]:
+    rates = {key: [] for key, _, _ in runs_on}
     datasets = []
     n_open = trials - trials // 4
     for k in range(runs):
         cfg = Phase1Config(seed=k, open_trials=n_open, clenched_trials=trials - n_open)
-        for w in workers:
-            ds = tmp / f"p1_seed{k}_w{w}.jsonl"
-            res = run_phase1_batch(cfg, ds, workers=w)
-            rates[w].append(res.executions_per_minute)
-            print(f"  Phase I run {k + 1}, {w} worker(s): {res.executed} executions in "
-                  f"{res.wall_time:.1f} s = {res.executions_per_minute:.0f}/min", flush=True)
+        for key, backend, w in runs_on:
+            ds = tmp / f"p1_seed{k}_{key}.jsonl"
+            res = run_phase1_batch(cfg, ds, workers=w, backend=backend)
+            rates[key].append(res.executions_per_minute)
+            print(f"  Phase I run {k + 1}, {w} worker(s) {backend}: {res.executed} executions "
+                  f"in {res.wall_time:.1f} s = {res.executions_per_minute:.0f}/min", flush=True)
         datasets.append(ds)
     return rates, datasets
 
@@ -90,34 +99,44 @@ def timed_physics():
         pybullet.stepSimulation = step
 
 
-def phase2_runs(grasp, trials: int, runs: int, workers: list[int], tmp: Path
+def phase2_runs(grasp, trials: int, runs: int, runs_on: list, tmp: Path
                 ) -> tuple[dict, dict | None]:
     """trials/min per worker count, and the physics floor: the stepSimulation time of the
     1-worker runs (in this process), i.e. trials/min if planning, tactile, reflex, rendering,
     perception and world setup were free (None without a 1-worker run)."""
+    from affordance_ros.core.phase2.dataset import read_relation_records
     from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_batch
+    from affordance_ros.core.sim import SimCellConfig
 
-    rates = {w: [] for w in workers}
-    physics, steps, wall, executed = 0.0, 0, 0.0, 0
+    rates = {key: [] for key, _, _ in runs_on}
+    physics, steps, wall, executed, sim_times = 0.0, 0, 0.0, 0, []
     for k in range(runs):
         cfg = Phase2Config(seed=k)
-        for w in workers:
+        for key, backend, w in runs_on:
+            ds = tmp / f"p2_seed{k}_{key}.jsonl"
             with timed_physics() as spent:
-                res = run_phase2_batch(cfg, grasp, tmp / f"p2_seed{k}_w{w}.jsonl",
-                                       workers=w, limit=trials)
-            rates[w].append(res.trials_per_minute)
-            if w == 1:
+                res = run_phase2_batch(cfg, grasp, ds, workers=w, limit=trials,
+                                       backend=backend)
+            rates[key].append(res.trials_per_minute)
+            if key == "1":
                 physics, steps = physics + spent[0], steps + spent[1]
                 wall, executed = wall + res.wall_time, executed + res.executed
-            print(f"  Phase II run {k + 1}, {w} worker(s): {res.executed} trials "
+                sim_times += [r["sim_time"] for r in read_relation_records(ds)]
+            print(f"  Phase II run {k + 1}, {w} worker(s) {backend}: {res.executed} trials "
                   f"({res.planning_failures} unplannable) in {res.wall_time:.1f} s = "
                   f"{res.trials_per_minute:.0f}/min", flush=True)
     if not executed or physics <= 0:
         return rates, None
+    timestep = SimCellConfig().physics.timestep
     return rates, {"trials": executed, "steps_per_trial": steps / executed,
+                   "median_steps_per_trial": statistics.median(sim_times) / timestep,
                    "physics_s_per_trial": physics / executed,
                    "wall_s_per_trial": wall / executed, "physics_share": physics / wall,
                    "floor_trials_per_min_1_worker": 60.0 * executed / physics}
+
+
+def label(key: str) -> str:
+    return f"Ray, {key[4:]} workers" if key.startswith("ray_") else f"{key} local worker(s)"
 
 
 def main() -> int:
@@ -128,18 +147,29 @@ def main() -> int:
     ap.add_argument("--phase2-trials", type=int, default=12, help="per run (0: skip Phase II)")
     ap.add_argument("--primitives", help="primitives.json holding the grasp (default: "
                                          "discovered from this benchmark's Phase I runs)")
+    ap.add_argument("--no-ray", action="store_true", help="skip the Ray runs")
     ap.add_argument("--json", help="write the figures here (machine-readable)")
     args = ap.parse_args()
+    ray = not args.no_ray
+    if ray:
+        try:
+            import ray as _  # noqa: F401
+        except ImportError:
+            print("Ray runs skipped: Ray is not installed (pip install -r "
+                  "requirements-cluster.txt)")
+            ray = False
+    runs_on = setups(args.workers, ray)
 
     figures: dict = {"phase1": {}, "phase2": {}}
     with tempfile.TemporaryDirectory(prefix="bench-explore-") as tmp:
         tmp = Path(tmp)
         print(f"Phase I batch: {args.phase1_trials} swing-hand executions per run, "
               f"{args.runs} run(s)")
-        p1, datasets = phase1_runs(args.phase1_trials, args.runs, args.workers, tmp)
-        for w, r in p1.items():
-            figures["phase1"][str(w)] = r
-            print(f"Phase I: {w} worker(s): median {statistics.median(r):.0f} executions/min")
+        p1, datasets = phase1_runs(args.phase1_trials, args.runs, runs_on, tmp)
+        for key, r in p1.items():
+            figures["phase1"][key] = r
+            print(f"Phase I: {label(key)}: median {statistics.median(r):.0f} executions/min "
+                  f"= {400 / statistics.median(r):.1f} min for the paper's 300 + 100")
         if args.phase2_trials > 0:
             try:
                 grasp = find_grasp(args.primitives, datasets, tmp)
@@ -149,18 +179,18 @@ def main() -> int:
             else:
                 print(f"Phase II batch: {args.phase2_trials} grasp trials per run "
                       f"(grasp {grasp.name}, V {grasp.parent_speed_median:.3f} m/s)")
-                p2, floor = phase2_runs(grasp, args.phase2_trials, args.runs,
-                                        args.workers, tmp)
-                for w, r in p2.items():
-                    figures["phase2"][str(w)] = r
-                    print(f"Phase II: {w} worker(s): median {statistics.median(r):.0f} "
+                p2, floor = phase2_runs(grasp, args.phase2_trials, args.runs, runs_on, tmp)
+                for key, r in p2.items():
+                    figures["phase2"][key] = r
+                    print(f"Phase II: {label(key)}: median {statistics.median(r):.0f} "
                           f"trials/min = {2800 / statistics.median(r):.1f} min for the "
                           f"paper's 2800")
                 if floor is not None:
                     figures["phase2_physics_floor"] = floor
                     rate = floor["floor_trials_per_min_1_worker"]
                     print(f"Phase II physics floor (1-worker runs): "
-                          f"{floor['steps_per_trial']:.0f} physics steps a trial take "
+                          f"{floor['steps_per_trial']:.0f} physics steps a trial (median "
+                          f"{floor['median_steps_per_trial']:.0f}) take "
                           f"{floor['physics_s_per_trial']:.2f} s of its "
                           f"{floor['wall_s_per_trial']:.2f} s ({floor['physics_share']:.0%}): "
                           f"at most {rate:.0f} trials/min a worker if nothing but physics "

@@ -2,6 +2,7 @@
 # One-command environment for affordance_ros. Idempotent; a second run takes a few seconds.
 #
 #   scripts/setup.sh            # .venv/ + pinned PyPI deps + colcon build into install/ + env.sh
+#   scripts/setup.sh --cluster  # + the Ray backend of the batch explorations (requirements-cluster.txt)
 #   source scripts/env.sh       # in any new shell afterwards
 #
 # Two ways ROS 2 Jazzy comes in:
@@ -15,6 +16,13 @@ set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
+CLUSTER=0
+for arg in "$@"; do
+  case "$arg" in
+    --cluster) CLUSTER=1 ;;
+    *) echo "usage: scripts/setup.sh [--cluster]" >&2; exit 2 ;;
+  esac
+done
 VENV="$ROOT/.venv"
 PYTHON=${PYTHON:-python3}
 ROS_SETUP=${AFFORDANCE_ROS_SETUP:-/opt/ros/jazzy/setup.bash}
@@ -56,6 +64,21 @@ if [ "$want" != "$have" ]; then
   echo "$want" > "$VENV/.affordance-requirements.sha256"
 else
   log "dependencies up to date"
+fi
+
+# the optional Ray extra, tracked apart so runs with and without --cluster do not reinstall
+if [ "$CLUSTER" = 1 ]; then
+  want=$(sha256sum requirements-cluster.txt | cut -d' ' -f1)
+  have=$(cat "$VENV/.affordance-cluster.sha256" 2>/dev/null || true)
+  if [ "$want" != "$have" ]; then
+    log "installing the cluster extra (requirements-cluster.txt)"
+    "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r requirements-cluster.txt \
+      2>&1 | grep -v "is ignored: it is neither a file nor a directory" || true
+    "$VENV/bin/python" -c "import ray" || { log "error: Ray did not install"; exit 1; }
+    echo "$want" > "$VENV/.affordance-cluster.sha256"
+  else
+    log "cluster extra up to date"
+  fi
 fi
 
 PY_INCLUDE=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['include'])")

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The test command: setup (quick when done) -> ruff -> import layers -> pytest. Extra arguments go to pytest.
+# The test command: setup with the cluster extra (quick when done; the suite tests the Ray
+# backend) -> ruff -> import layers -> pytest. Extra arguments go to pytest.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-"$ROOT/scripts/setup.sh"
+"$ROOT/scripts/setup.sh" --cluster
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 echo "== ruff check"

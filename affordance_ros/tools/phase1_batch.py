@@ -2,7 +2,8 @@
 then primitive discovery and its reports.
 
     python -m affordance_ros.tools.phase1_batch --output output/phase1 [--seed 0]
-        [--open-trials 300] [--clenched-trials 100] [--workers 2] [--params config/explorer.yaml]
+        [--open-trials 300] [--clenched-trials 100] [--workers 2]
+        [--backend local|ray [--address auto|HOST:PORT]] [--params config/explorer.yaml]
     python -m affordance_ros.tools.phase1_batch --output output/phase1 --discover-only
 
 Writes <output>/executions.jsonl (append-only; rerunning the same command resumes it),
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import yaml
 
+from affordance_ros.core.common.parallel import BACKENDS, BackendError
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     discover_primitives,
@@ -67,6 +69,11 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="PyBullet worker processes")
     ap.add_argument("--discover-only", action="store_true",
                     help="skip exploration: discover from the existing executions.jsonl")
+    ap.add_argument("--backend", choices=BACKENDS, default="local",
+                    help="local: a process pool; ray: Ray tasks (requirements-cluster.txt, "
+                         "docs/cluster.md)")
+    ap.add_argument("--address", help="ray: a running cluster's address (auto or HOST:PORT; "
+                                      "default: a local Ray with --workers CPUs for the run)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
@@ -82,15 +89,17 @@ def main(argv=None) -> int:
         cfg = replace(cfg, **overrides)
         if not args.discover_only:
             print(f"Phase I batch: {cfg.open_trials} open + {cfg.clenched_trials} clenched "
-                  f"swing-hand executions, seed {cfg.seed}, {args.workers} worker(s) -> "
+                  f"swing-hand executions, seed {cfg.seed}, {args.workers} worker(s) "
+                  f"({args.backend}) -> "
                   f"{dataset}", flush=True)
             res = run_phase1_batch(cfg, dataset, workers=args.workers,
+                                   backend=args.backend, address=args.address,
                                    progress=None if args.no_progress else _progress)
             print(f"executed {res.executed} (resumed past {res.skipped}) in "
                   f"{res.wall_time:.1f} s: {res.executions_per_minute:.0f} executions/min",
                   flush=True)
         ds = load_phase1_dataset(dataset)
-    except (DatasetError, ValueError, OSError) as exc:
+    except (DatasetError, ValueError, OSError, BackendError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for problem in ds.problems:

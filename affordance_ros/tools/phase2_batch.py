@@ -3,6 +3,7 @@
 
     python -m affordance_ros.tools.phase2_batch --primitives output/phase1/primitives.json \\
         --output output/phase2 [--preset quick|default|paper] [--seed 0] [--workers 2]
+        [--backend local|ray [--address auto|HOST:PORT]]
         [--no-learn]
 
 Writes <output>/relations.jsonl (append-only; rerunning resumes it), then learns: model.npz,
@@ -19,6 +20,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from affordance_ros.core.common.config import node_parameters
+from affordance_ros.core.common.parallel import BACKENDS
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import read_relations
 from affordance_ros.core.phase2.exploration import (
@@ -77,6 +79,11 @@ def main(argv=None) -> int:
     ap.add_argument("--limit", type=int, help="run only the first N trials")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-learn", action="store_true")
+    ap.add_argument("--backend", choices=BACKENDS, default="local",
+                    help="local: a process pool; ray: Ray tasks (requirements-cluster.txt, "
+                         "docs/cluster.md)")
+    ap.add_argument("--address", help="ray: a running cluster's address (auto or HOST:PORT; "
+                                      "default: a local Ray with --workers CPUs for the run)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
@@ -93,8 +100,9 @@ def main(argv=None) -> int:
         n = cfg.trials if args.limit is None else min(args.limit, cfg.trials)
         print(f"Phase II batch: {n} trials ({cfg.boxes} boxes, {cfg.cylinders} cylinders, "
               f"{cfg.spheres} spheres in the run), behaviour {grasp.name}, seed {cfg.seed}, "
-              f"{args.workers} worker(s) -> {dataset}", flush=True)
+              f"{args.workers} worker(s) ({args.backend}) -> {dataset}", flush=True)
         res = run_phase2_batch(cfg, grasp, dataset, workers=args.workers, limit=args.limit,
+                               backend=args.backend, address=args.address,
                                progress=None if args.no_progress else _progress)
         print(f"executed {res.executed} (resumed past {res.skipped}, {res.planning_failures} "
               f"unplannable) in {res.wall_time:.1f} s: {res.trials_per_minute:.0f} trials/min",
@@ -114,7 +122,7 @@ def main(argv=None) -> int:
             if r.resplits:
 
                 print(resplit_summary(r.resplits, len(r.test_index)).replace("**", ""))
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, BackendError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

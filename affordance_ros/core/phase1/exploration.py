@@ -13,7 +13,6 @@ direction, raw / convolved / binary touch, touch state, reflex state), to a JSON
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from affordance_ros.core.common.config import Settings, setting
+from affordance_ros.core.common.parallel import ordered_map
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
 from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.motion.swing_hand import plan_swing_hand
@@ -166,14 +166,6 @@ def load_phase1_dataset(path: str | Path) -> Phase1Dataset:
 
 # --- in-process batch mode --------------------------------------------------------------------
 
-_WORKER_SETUP = None
-
-
-def _worker_init(sim_config, motion_config):
-    global _WORKER_SETUP
-    _WORKER_SETUP = (sim_config, motion_config)
-
-
 def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Config | None = None
                     ) -> dict:
     """Execute one trial on an in-process SimCell; return its dataset record."""
@@ -209,9 +201,10 @@ def run_isolated_trial(spec: TrialSpec, sim_config=None, motion_config=None,
         return run_batch_trial(cell, spec, motion_config, config)
 
 
-def _worker_run(args):
-    spec, cfg = args
-    return run_isolated_trial(spec, *_WORKER_SETUP, cfg)
+def _batch_trial(setup, item) -> dict:
+    sim_config, motion_config = setup
+    spec, cfg = item
+    return run_isolated_trial(spec, sim_config, motion_config, cfg)
 
 
 @dataclass
@@ -229,12 +222,14 @@ class BatchResult:
 def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int = 1,
                      sim_config=None, motion_config=None,
                      progress: Callable[[Iterable, int], Iterable] | None = None,
-                     specs: list[TrialSpec] | None = None) -> BatchResult:
+                     specs: list[TrialSpec] | None = None, backend: str = "local",
+                     address: str | None = None) -> BatchResult:
     """Run (or resume) a Phase I exploration in-process, appending to `dataset`.
 
-    `workers` > 1 runs trials in that many processes, one PyBullet world each; the records do
-    not depend on the worker count (every trial is seeded from its spec). `progress(iterable,
-    total)` wraps the result stream (e.g. a tqdm bar)."""
+    `workers` > 1 runs trials in that many processes, one PyBullet world each, on `backend`
+    local or ray (core.common.parallel; `address` a Ray cluster's); the records do not
+    depend on the backend or the worker count (every trial is seeded from its spec).
+    `progress(iterable, total)` wraps the result stream (e.g. a tqdm bar)."""
 
     sim_config = sim_config or SimCellConfig()
     motion_config = motion_config or MotionConfig()
@@ -246,19 +241,11 @@ def run_phase1_batch(config: Phase1Config, dataset: str | Path, *, workers: int 
             if s.key not in done]
     t0 = time.perf_counter()
     try:
-        if workers <= 1:
-            results = (run_isolated_trial(s, sim_config, motion_config, config) for s in todo)
-            for rec in (progress(results, len(todo)) if progress else results):
-                writer.append(rec)
-        else:
-            # spawn, not fork: the caller may hold rclpy/DDS threads (a graph test, the
-            # pipeline), and a forked child of a threaded parent can crash in them.
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_worker_init,
-                          initargs=(sim_config, motion_config)) as pool:
-                results = pool.imap(_worker_run, [(s, config) for s in todo], chunksize=1)
-                for rec in (progress(results, len(todo)) if progress else results):
-                    writer.append(rec)
+        results = ordered_map(_batch_trial, [(s, config) for s in todo],
+                              setup=(sim_config, motion_config), workers=workers,
+                              backend=backend, address=address)
+        for rec in (progress(results, len(todo)) if progress else results):
+            writer.append(rec)
     finally:
         writer.close()
     return BatchResult(Path(dataset), len(todo), len(done), time.perf_counter() - t0)

@@ -17,7 +17,6 @@ the worker count or the order of trials.
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -27,6 +26,7 @@ import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
 from affordance_ros.core.common.config import Settings, setting
+from affordance_ros.core.common.parallel import ordered_map
 from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
@@ -292,16 +292,8 @@ def run_phase2_trial(trial: Phase2Trial, grasp, config: Phase2Config | None = No
 
 # --- batch ------------------------------------------------------------------------------------
 
-_SETUP = None
-
-
-def _init(setup):
-    global _SETUP
-    _SETUP = setup
-
-
-def _run(trial):
-    grasp, cfg, sim_config, motion_config = _SETUP
+def _batch_trial(setup, trial) -> dict:
+    grasp, cfg, sim_config, motion_config = setup
     return run_phase2_trial(trial, grasp, cfg, sim_config, motion_config)
 
 
@@ -322,8 +314,11 @@ class Phase2BatchResult:
 def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, workers: int = 1,
                      sim_config=None, motion_config=None,
                      progress: Callable[[Iterable, int], Iterable] | None = None,
-                     limit: int | None = None) -> Phase2BatchResult:
-    """Run (or resume) Phase II in-process, appending relation instances to `dataset`."""
+                     limit: int | None = None, backend: str = "local",
+                     address: str | None = None) -> Phase2BatchResult:
+    """Run (or resume) Phase II in-process, appending relation instances to `dataset`;
+    `workers` processes on `backend` local or ray (core.common.parallel, `address` a Ray
+    cluster's). The records do not depend on the backend or the worker count."""
     writer = RelationWriter(dataset, source="batch",
                             config={"phase2": asdict(config), "behavior": grasp.name})
     trials = phase2_trials(config)
@@ -334,24 +329,15 @@ def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, worker
     failures, problems = 0, list(writer.problems)
     t0 = time.perf_counter()
     try:
-        if workers <= 1:
-            results = (run_phase2_trial(t, grasp, config, sim_config, motion_config)
-                       for t in todo)
-            pool = None
-        else:
-            pool = mp.get_context("spawn").Pool(  # see core.phase1.exploration: no fork under rclpy
-                workers, initializer=_init, initargs=((grasp, config, sim_config,
-                                                       motion_config),))
-            results = pool.imap(_run, todo, chunksize=1)
+        results = ordered_map(_batch_trial, todo,
+                              setup=(grasp, config, sim_config, motion_config),
+                              workers=workers, backend=backend, address=address)
         for rec in (progress(results, len(todo)) if progress else results):
             if "planning_error" in rec:
                 failures += 1
                 problems.append(f"trial {rec['trial']}: {rec['planning_error']}")
                 continue
             writer.append(rec)
-        if pool is not None:
-            pool.close()
-            pool.join()
     finally:
         writer.close()
     return Phase2BatchResult(Path(dataset), len(todo) - failures, skipped, failures,
