@@ -2,8 +2,8 @@
 """Exploration throughput in batch mode (in-process PyBullet, no DDS): Phase I swing-hand
 executions/min (core.phase1.exploration.run_phase1_batch) and Phase II grasp trials/min
 (core.phase2.exploration.run_phase2_batch), each with 1 and 2 local worker processes and with
-Ray on 2 workers (a local Ray started for the run; skipped without the extra,
-requirements-cluster.txt), median over --runs.
+Ray on 2 workers (a local Ray started once before the runs, its start-up reported apart;
+skipped without the extra, requirements-cluster.txt), median over --runs.
 
 Every run starts a fresh dataset; run k uses seed k, and both worker counts execute the same
 trials. Phase II needs the discovered grasp primitive: from --primitives, else discovered
@@ -159,8 +159,17 @@ def main() -> int:
                   "requirements-cluster.txt)")
             ray = False
     runs_on = setups(args.workers, ray)
-
     figures: dict = {"phase1": {}, "phase2": {}}
+    if ray:  # started once, as a cluster is: its start-up is not a run's throughput
+        import ray as ray_module
+
+        t0 = time.perf_counter()
+        ray_module.init(num_cpus=max(args.workers), include_dashboard=False,
+                        log_to_driver=False, configure_logging=False)
+        figures["ray_startup_s"] = time.perf_counter() - t0
+        print(f"local Ray with {max(args.workers)} CPUs started in "
+              f"{figures['ray_startup_s']:.1f} s (not counted in the runs below)")
+
     with tempfile.TemporaryDirectory(prefix="bench-explore-") as tmp:
         tmp = Path(tmp)
         print(f"Phase I batch: {args.phase1_trials} swing-hand executions per run, "
@@ -196,6 +205,8 @@ def main() -> int:
                           f"at most {rate:.0f} trials/min a worker if nothing but physics "
                           f"cost time = {2800 / (2 * rate):.1f} min for 2800 with 2 ideal "
                           f"workers")
+    if ray:
+        ray_module.shutdown()
     write_figures(args.json, figures)
     return 0
 

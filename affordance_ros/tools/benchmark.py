@@ -133,10 +133,15 @@ def _sim_bridge(j: dict) -> dict:
     return out
 
 
+def _workers(key: str) -> str:
+    """benchmark_exploration's run keys: "1", "2" (local workers) or "ray_2"."""
+    return f"Ray, {key[4:]} workers" if key.startswith("ray_") else f"{key} worker(s)"
+
+
 def _exploration(j: dict) -> dict:
     out = {}
     for w, runs in j.get("phase1", {}).items():
-        out[f"phase1_batch_{w}w"] = result(f"Phase I batch exploration, {w} worker(s)",
+        out[f"phase1_batch_{w}w"] = result(f"Phase I batch exploration, {_workers(w)}",
                                            _med(runs), "executions/min", runs)
     p2 = j.get("phase2", {})
     if "error" in p2 or not p2:
@@ -144,7 +149,7 @@ def _exploration(j: dict) -> dict:
                                      note=p2.get("error", "not run"))
     for w, runs in p2.items():
         if w != "error":
-            out[f"phase2_batch_{w}w"] = result(f"Phase II batch exploration, {w} worker(s)",
+            out[f"phase2_batch_{w}w"] = result(f"Phase II batch exploration, {_workers(w)}",
                                                _med(runs), "trials/min", runs)
     floor = j.get("phase2_physics_floor")
     if floor:
@@ -213,7 +218,8 @@ BENCHMARKS = (
               ("--runs", "3", "--seconds", "6", "--camera-rates", "2"),
               ("--runs", "1", "--seconds", "4", "--camera-rates", "2"), _sim_bridge),
     Benchmark("exploration", "benchmark_exploration.py",
-              "Phase I executions/min and Phase II trials/min in batch mode, 1 and 2 workers",
+              "Phase I executions/min and Phase II trials/min in batch mode, 1 and 2 workers "
+              "and Ray on 2",
               ("--runs", "3", "--phase1-trials", "20", "--phase2-trials", "12"),
               ("--runs", "1", "--phase1-trials", "12", "--phase2-trials", "6"), _exploration),
     Benchmark("learning", "benchmark_learning.py",

@@ -20,7 +20,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from affordance_ros.core.common.config import node_parameters
-from affordance_ros.core.common.parallel import BACKENDS
+from affordance_ros.core.common.parallel import BACKENDS, BackendError
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import read_relations
 from affordance_ros.core.phase2.exploration import (

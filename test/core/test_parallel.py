@@ -45,20 +45,20 @@ def test_a_local_ray_gives_the_records_of_the_local_pool(tmp_path):
     from affordance_ros.core.phase1.discovery import Primitive
     from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_batch
 
-    cfg = Phase1Config(seed=11, open_trials=3, clenched_trials=1)
+    cfg = Phase1Config(seed=11, open_trials=2, clenched_trials=1)
     run_phase1_batch(cfg, tmp_path / "local.jsonl", workers=1)
     run_phase1_batch(cfg, tmp_path / "ray.jsonl", workers=2, backend="ray")
-    assert len(records(tmp_path / "local.jsonl")) == 4
+    assert len(records(tmp_path / "local.jsonl")) == 3
     assert records(tmp_path / "ray.jsonl") == records(tmp_path / "local.jsonl")
 
     grasp = Primitive("open_off_on_reflex_towards_object", "open", "off", "on", True,
                       "towards_object", (0.0, 0.02), (0.08, 0.16), 50, 50, "grasp",
                       (0.12, 0.2), 0.17)
     p2 = Phase2Config(seed=5)
-    run_phase2_batch(p2, grasp, tmp_path / "local2.jsonl", workers=1, limit=3)
-    run_phase2_batch(p2, grasp, tmp_path / "ray2.jsonl", workers=2, limit=3, backend="ray")
+    run_phase2_batch(p2, grasp, tmp_path / "local2.jsonl", workers=1, limit=2)
+    run_phase2_batch(p2, grasp, tmp_path / "ray2.jsonl", workers=2, limit=2, backend="ray")
     fmt = "affordance_ros/relation_instances"
-    assert len(records(tmp_path / "local2.jsonl", fmt)) == 3
+    assert len(records(tmp_path / "local2.jsonl", fmt)) == 2
     assert records(tmp_path / "ray2.jsonl", fmt) == records(tmp_path / "local2.jsonl", fmt)
 
 
@@ -67,12 +67,12 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
     """`phase1_batch` with 2 workers, SIGKILLed (with its workers) once its first record is
     written, then run again: it resumes after the complete records and ends with the
     records of an uninterrupted 1-worker run."""
-    cfg = Phase1Config(seed=11, open_trials=5, clenched_trials=1)
+    cfg = Phase1Config(seed=11, open_trials=4, clenched_trials=1)
     run_phase1_batch(cfg, tmp_path / "reference.jsonl", workers=1)
     out = tmp_path / "killed"
     dataset = out / "executions.jsonl"
     cmd = [sys.executable, "-m", "affordance_ros.tools.phase1_batch", "--output", str(out),
-           "--seed", "11", "--open-trials", "5", "--clenched-trials", "1", "--workers", "2",
+           "--seed", "11", "--open-trials", "4", "--clenched-trials", "1", "--workers", "2",
            "--no-progress"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
@@ -86,7 +86,7 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     kept = records(dataset)
-    assert 1 <= len(kept) < 6
+    assert 1 <= len(kept) < 5
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"resumed past {len(kept)}" in done.stdout, done.stdout

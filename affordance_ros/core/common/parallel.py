@@ -19,7 +19,6 @@ Backends:
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -98,18 +97,24 @@ def _ray_map(fn, items, setup, workers, address) -> Iterator:
         cpus = int(ray.available_resources().get("CPU", workers)) if address else workers
         task = ray.remote(num_cpus=1, max_retries=2)(_ray_call)
         setup_ref, fn_ref = ray.put(setup), ray.put(fn)
-        pending, queue = deque(), iter(items)
-        # two tasks per CPU in flight: workers never idle, results still stream in order
-        for item in queue:
-            pending.append(task.remote(fn_ref, setup_ref, item))
-            if len(pending) >= 2 * max(cpus, 1):
-                break
-        while pending:
-            result = ray.get(pending.popleft())
-            for item in queue:
-                pending.append(task.remote(fn_ref, setup_ref, item))
-                break
-            yield result
+        # Up to 4 tasks a CPU in flight or finished-but-not-yet-yielded: a slow trial at the
+        # head of the order does not idle the workers (later ones run on and wait here), and
+        # a killed run loses at most that many.
+        limit = 4 * max(cpus, 1)
+        running: dict = {}  # ObjectRef -> item index
+        done: dict = {}  # item index -> result, until its turn
+        submitted = yielded = 0
+        while yielded < len(items):
+            while submitted < len(items) and len(running) + len(done) < limit:
+                running[task.remote(fn_ref, setup_ref, items[submitted])] = submitted
+                submitted += 1
+            if yielded not in done:
+                ready, _ = ray.wait(list(running), num_returns=1)
+                for ref in ready:
+                    done[running.pop(ref)] = ray.get(ref)
+                continue
+            yield done.pop(yielded)
+            yielded += 1
     finally:
         if started:
             ray.shutdown()
