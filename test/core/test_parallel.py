@@ -14,13 +14,21 @@ import pytest
 
 from affordance_ros.core.common.parallel import BackendError, ordered_map
 from affordance_ros.core.phase1.exploration import Phase1Config, run_phase1_batch
-from affordance_ros.core.recording.jsonl import read_jsonl
+from affordance_ros.core.recording.jsonl import DatasetError, read_jsonl
 
 PHASE1_FORMAT = "affordance_ros/phase1_executions"
 
 
 def records(path, fmt=PHASE1_FORMAT):
     return [json.dumps(r, sort_keys=True) for r in read_jsonl(path, fmt).records]
+
+
+def complete_records(path) -> int:
+    """Complete records in a dataset being written (0 before its header is)."""
+    try:
+        return len(records(path))
+    except (FileNotFoundError, DatasetError):
+        return 0
 
 
 def test_results_come_in_the_items_order_for_any_worker_count():
@@ -78,7 +86,8 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
                             stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     try:
-        while not (dataset.exists() and len(dataset.read_text().splitlines()) >= 2):
+        # a complete record, not just a line: a long record can be seen half-written
+        while not complete_records(dataset):
             assert proc.poll() is None, "the batch ended before it could be killed"
             assert time.monotonic() < deadline, "no record within 120 s"
             time.sleep(0.05)
