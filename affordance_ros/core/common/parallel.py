@@ -94,7 +94,8 @@ def _ray_map(fn, items, setup, workers, address) -> Iterator:
                 from exc
         started = True
     try:
-        cpus = int(ray.available_resources().get("CPU", workers)) if address else workers
+        # the cluster's CPUs, not those free right now (0 while another job runs)
+        cpus = int(ray.cluster_resources().get("CPU", workers)) if address else workers
         task = ray.remote(num_cpus=1, max_retries=2)(_ray_call)
         setup_ref, fn_ref = ray.put(setup), ray.put(fn)
         # Up to 4 tasks a CPU in flight or finished-but-not-yet-yielded: a slow trial at the

@@ -281,7 +281,8 @@ class SimTrialCell:
 
     def objects_at_rest(self) -> bool:
         """Every object slower than objects.moving_speed and moving_angular_speed, or gone:
-        wholly below the table top (out of the camera's view of the table)."""
+        wholly below the table top (out of the camera's view of the table). Not the
+        ground truth's status: "in_hand" and "fallen" say nothing of whether it still moves."""
         table_top, limits = self.cell.config.table.height, self.cell.config.objects
         for o in self.cell.object_ground_truth():
             if o.position[2] + half_height(o.shape, o.dimensions, o.orientation) < table_top:
