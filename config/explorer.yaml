@@ -48,7 +48,7 @@ explorer:
     perception_timeout: 10.0     # [s wall] for a /perception/objects frame
     train_after_phase2: true     # call the learner's ~/train when Phase II is done
     check:                       # live /predict_effect checks on new objects (run: check / all)
-      count: 3
+      count: 20
       seed: 1000
     categorize_service: /affordance_learner/categorize_effect
     learner_train_service: /affordance_learner/train

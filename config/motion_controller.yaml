@@ -8,6 +8,9 @@ motion_controller:
     control_rate: 240.0            # Hz reflex / hand-command tick (sim: every physics step)
     trajectory_point_rate: 60.0    # Hz JointTrajectory point spacing
     prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
+    prepare_clearance: 0.08        # m the prepare move comes down onto the start pose from this far
+                                   # above the object's top (< 0: one joint move straight there)
+    prepare_descent_speed: 0.4     # m/s palm peak speed of that descent
     hold_duration: 0.5             # s still after the withdraw (outcome settles)
     touch_stop_hold: 1.0           # s still after a primitive stopped on touch (grasp closes)
     touch_stop_decel: 0.05         # s slowing down along the path to that stop

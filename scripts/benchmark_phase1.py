@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.tools.provenance import provenance
+
 CLENCHED = {"tap": ("off", "onf", "towards_object"), "drag": ("off", "on", "towards_object"),
             "move-hand": ("off", "off", "towards_self")}
 
@@ -94,7 +96,7 @@ def main(argv=None) -> int:
     summary = {"seeds": len(rows), "all_table_i_signatures_and_grasp_below_hit": ok,
                "grasp_carry_success_mean": float(np.mean(rates)) if rates else None,
                "batch_executions_per_min_median": float(np.median(epm)) if epm else None,
-               "workers": args.workers, "rows": rows}
+               "workers": args.workers, "rows": rows, "provenance": provenance()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(f"\n{ok}/{len(rows)} seeds: every Table I signature (open) + tap/drag/move-hand "
           f"(clenched), grasp final speed Q1-Q3 below hit's")

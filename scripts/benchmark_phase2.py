@@ -34,15 +34,14 @@ from affordance_ros.core.phase2.exploration import (
     select_primitive,
 )
 from affordance_ros.core.phase2.features import CHANNEL_ORDER
-from affordance_ros.core.report.paper import paper_reference
 from affordance_ros.tools.phase2_batch import (
     DEFAULT_PARAMS,
     learn,
     phase2_config_from_yaml,
 )
+from affordance_ros.tools.provenance import provenance
+from affordance_ros.tools.results_doc import PAPER, PAPER_TABLE_II, figures_table
 
-PAPER = paper_reference()  # core/report/paper.yaml
-PAPER_TABLE_II = {ch: k for ch, (k, _) in PAPER["table_ii"].items()}
 PAPER_TABLE_III = PAPER["table_iii"]
 
 
@@ -57,51 +56,6 @@ def channel_summary(clustering) -> dict:
                         "accepted_k": int(final.k) if ch.accepted else None,
                         "final_ovr": [round(float(a), 3) for a in final.ovr_accuracies]}
     return out
-
-
-def figures_table(runs: list[dict]) -> str:
-    """One Markdown table: a row per figure, a column per seed, then over seeds and the
-    paper's value."""
-    def row(name, cells, over, paper):
-        return f"| {name} | " + " | ".join(cells) + f" | {over} | {paper} |"
-
-    lines = ["| figure | " + " | ".join(f"seed {r['seed']}" for r in runs)
-             + " | over seeds | paper |", "|---|" + "---|" * (len(runs) + 2)]
-    for ch, paper in PAPER_TABLE_II.items():
-        cells = [(f"{r['channels'][ch]['k']}" + ("" if r["channels"][ch]["accepted"]
-                                                  else " (rejected)"))
-                 if ch in r["channels"] else "not clustered" for r in runs]
-        accepted = PAPER["table_ii"][ch][1]
-        same = sum(r["channels"].get(ch, {}).get("accepted_k") == accepted for r in runs)
-        lines.append(row(f"Table II {ch}: k", cells, f"{same} of {len(runs)} accept as many "
-                         "as the paper", paper if accepted is None else
-                         f"{paper} ({accepted} accepted)"))
-    for name in PAPER_TABLE_III:
-        cells = [str(next((n for label, n in r["categories"] if label == name), "-"))
-                 for r in runs]
-        found = sum(c != "-" for c in cells)
-        lines.append(row(f"Table III {name}: members", cells,
-                         f"found in {found} of {len(runs)}", "found"))
-    others = [", ".join(f"{label} [{n}]" for label, n in r["categories"]
-                        if label not in PAPER_TABLE_III) or "-" for r in runs]
-    lines.append(row("other categories", others, "", "none"))
-    for key, name, paper, fmt in (
-            ("categorised_share", "instances in kept categories", ">= 0.80 (target)", ".3f"),
-            ("computed_accuracy", "balanced accuracy, computed features", ">= 0.85 (target)",
-             ".3f"),
-            ("perfect_accuracy", "balanced accuracy, perfect object information",
-             "computed + ~0.05", ".3f"),
-            ("grasp_still_share", "objects moved < 2 cm by the grasp's end",
-             ">= 0.50 (target)", ".3f"),
-            ("n_test", "held-out test instances", "600", ".0f"),
-            ("trials_per_minute", "trials/min", "-", ".0f")):
-        values = [None if r.get(key) is None else float(r[key]) for r in runs]
-        cells = ["-" if v is None else f"{v:{fmt}}" for v in values]
-        known = [v for v in values if v is not None and np.isfinite(v)]
-        over = (f"{np.mean(known):{fmt}} ({min(known):{fmt}}-{max(known):{fmt}})"
-                if known else "-")
-        lines.append(row(name, cells, over, paper))
-    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -187,7 +141,7 @@ def main(argv=None) -> int:
         {"preset": args.preset, "workers": args.workers, "grasp": grasp.name,
          "channels": list(channels),
          "paper": {"table_ii": PAPER_TABLE_II, "table_iii": PAPER_TABLE_III},
-         "runs": runs}, indent=1))
+         "runs": runs, "provenance": provenance()}, indent=1))
     print(f"\nwrote {summary}")
     return 0
 

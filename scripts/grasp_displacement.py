@@ -30,6 +30,7 @@ from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import grasp_outcome_summary, read_relation_records
 from affordance_ros.core.phase2.exploration import PRESETS, run_phase2_batch, select_primitive
 from affordance_ros.tools.phase2_batch import DEFAULT_PARAMS, phase2_config_from_yaml
+from affordance_ros.tools.provenance import provenance
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -86,8 +87,8 @@ def main(argv=None) -> int:
               f"{row['median_displacement'] * 100:10.1f} {row['felt_share']:6.0%} "
               f"{row['in_hand_share']:8.0%} {row['median_closure']:8.2f}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"settings": args.set, "summary": summary},
-                                              indent=1))
+        Path(args.json).write_text(json.dumps({"settings": args.set, "summary": summary,
+                                               "provenance": provenance()}, indent=1))
     return 0
 
 

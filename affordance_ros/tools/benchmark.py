@@ -35,6 +35,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from affordance_ros.tools.provenance import provenance
+
 REPO = Path(__file__).resolve().parents[2]
 SCRIPTS = REPO / "scripts"
 DEFAULT_OUT = REPO / "output" / "benchmarks"
@@ -56,6 +58,8 @@ def write_figures(path: str | None, figures) -> None:
     """What a benchmark script writes with --json `path` (nothing without): its figures, which
     this command reads back."""
     if path:
+        if isinstance(figures, dict):
+            figures = {**figures, "provenance": provenance()}
         Path(path).write_text(json.dumps(figures, indent=2))
 
 

@@ -45,6 +45,7 @@ from affordance_ros.tools.cell_demo import config_file
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, NodeProcessError, isolated_domain
 from affordance_ros.tools.phase1_batch import main as phase1_batch_main
 from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
+from affordance_ros.tools.provenance import provenance
 from affordance_ros.tools.report import write_report
 
 PRESETS = {
@@ -67,10 +68,12 @@ PRESETS = {
     # noise filter (3 executions) dropped it whenever that swing hit instead)
     "quick": dict(p1_graph=(17, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
                   p2_graph=2, checks=2),
+    # (default, paper: 20 live checks on new objects, so their match rate means something;
+    # 3 Phase II graph trials show the graph's trials join the batch's dataset)
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
-                    p2_graph=10, checks=3),
-    "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2790,
-                  p2_graph=10, checks=5),
+                    p2_graph=3, checks=20),
+    "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2797,
+                  p2_graph=3, checks=20),
 }
 SIM_TIME = {"use_sim_time": True}
 # Not recorded: the camera streams (~40 MB a minute; camera_info alone replays nothing, and a
@@ -109,7 +112,7 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     seed=seed)
     n_p2 = p["p2_batch"] + p["p2_graph"]
     run_config = {"preset": preset, "seed": seed, "workers": workers, **p,
-                  "phase2_config": asdict(p2cfg)}
+                  "phase2_config": asdict(p2cfg), "provenance": provenance()}
     (out / "run.json").write_text(json.dumps(run_config, indent=2))
     log(f"preset {preset}: output {out}")
     nodes: list[NodeProcess] = []

@@ -481,6 +481,13 @@ def _section_predict(doc: Doc, checks: list[dict] | None, rep: Report) -> None:
                 if uncategorised else ""))
     doc.table(["object", "predicted category", "executed outcome category", "match", *extra],
               rows)
+    predicted = list(dict.fromkeys(str(c.get("predicted", "")) for c in checks))
+    observed = list(dict.fromkeys(str(c.get("outcome", "")) for c in checks))
+    counts = [[p] + [str(sum(1 for c in checks if str(c.get("predicted", "")) == p
+                             and str(c.get("outcome", "")) == o)) for o in observed]
+              for p in predicted]
+    doc.table(["predicted \\ observed", *observed], counts,
+              "Live checks in total: predicted (rows) vs observed (columns) category")
 
 
 def benchmark_rows(bench: dict) -> list[list[str]]:

@@ -165,6 +165,25 @@ def test_grasp_trial_on_a_large_box_presses_instead_of_pushing_it_through(grasp)
     assert rec["features_after"][1] == 1.0 and rec["touch_at_home"] == 0.0
 
 
+def test_the_prepare_move_comes_down_onto_the_start_pose_clear_of_tall_boxes(grasp):
+    """The graph (and a robot) moves the arm from home to the swing's start pose before every
+    grasp; the batch puts it there (teleport_prepare). A joint move straight there arced the
+    hand through these boxes (15-33 cm pushed before the reach); from above it leaves them
+    where they stood, and the simulated prepare gives the teleported trial's outcome."""
+    from dataclasses import replace
+
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_trial
+
+    simulated = replace(Phase2Config(), teleport_prepare=False)
+    for dims, alpha in (((0.33, 0.22, 0.31), -0.23), ((0.26, 0.35, 0.39), -0.09),
+                        ((0.10, 0.13, 0.37), -0.49)):
+        moved = run_phase2_trial(_trial("box", dims, alpha), grasp, simulated)
+        teleported = run_phase2_trial(_trial("box", dims, alpha), grasp)
+        assert np.linalg.norm(moved["object_displacement_grasp_end"]) < 0.03, dims
+        assert moved["features_after"][0] == pytest.approx(teleported["features_after"][0],
+                                                           abs=0.1), dims
+
+
 @pytest.mark.parametrize("skin", [True, False])
 def test_the_wrist_skin_feels_a_wide_box_the_palm_cannot_reach(grasp, skin):
     import dataclasses

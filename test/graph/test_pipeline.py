@@ -146,3 +146,25 @@ def test_one_time_base_in_the_recording(smoke_pipeline):
             "/joint_states"} <= set(stamped), sorted(stamped)
     wall = {topic: span for topic, span in stamped.items() if span[1] > wall_clock}
     assert not wall, wall
+
+
+def test_results_page_reads_the_main_run(smoke_pipeline, tmp_path):
+    """docs/results.md's generator on the smoke run: its row holds the run's preset, the
+    model's categories with their member counts and the live checks as the files have them;
+    the sections without inputs name the command that measures them."""
+    from affordance_ros.core.phase2.model import EffectModel
+    from affordance_ros.tools.results_doc import write_results
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    out = smoke_pipeline.out
+    text = write_results(tmp_path / "results.md", [out], inputs=tmp_path / "no-benchmarks")
+    row = next(line for line in text.splitlines() if "| smoke / " in line)
+    run = json.loads((out / "run.json").read_text())
+    assert row.startswith(f"| {run['provenance']['commit']} |")
+    model = EffectModel.load(out / "phase2" / "model.npz")
+    for c in model.categories:
+        assert f"{c.label} {c.member_count}" in row
+    checks = (out / "explorer" / "checks.jsonl").read_text().splitlines()[1:]
+    matched = sum(json.loads(c)["match"] for c in checks)
+    assert f"{matched} of {len(checks)};" in row
+    assert "Not measured: run `python scripts/benchmark_phase2.py --seeds 0 1 2`." in text

@@ -28,6 +28,14 @@ class MotionConfig(Settings):
                                            "plan", lo=0.0, live=True)
     prepare_duration: float = setting(2.0, "[s] current pose -> swing start pose (0: start "
                                       "there)", lo=0.0, live=True)
+    # a joint-space move straight to the start pose arcs the hand through the region in front
+    # of the robot, into objects taller than ~15 cm at the spot
+    prepare_clearance: float = setting(0.08, "[m] the prepare move reaches the start pose "
+                                       "from above: first to this far over the object's top "
+                                       "(2 x centre height above the table), then straight "
+                                       "down (< 0: a joint move straight to it)", live=True)
+    prepare_descent_speed: float = setting(0.4, "[m/s] palm peak speed of that descent",
+                                           lo=0.0, live=True)
     hold_duration: float = setting(0.5, "[s] still at the end of the withdraw (outcome "
                                    "settles)", lo=0.0, live=True)
     touch_stop_hold: float = setting(1.0, "[s] still after a movement that ended on touch "
@@ -98,7 +106,7 @@ class MotionConfig(Settings):
         positive = ("control_rate", "trajectory_point_rate", "min_swing_duration",
                     "max_swing_duration", "max_speed", "closing_speed", "opening_speed",
                     "max_lead", "ik_position_tolerance", "ik_orientation_tolerance",
-                    "withdraw_speed_ratio", "home_retreat_speed")
+                    "withdraw_speed_ratio", "home_retreat_speed", "prepare_descent_speed")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

@@ -18,7 +18,9 @@ between the palm centre and the finger bases).
 
 Timing. Phases: prepare (current pose -> start, `prepare_duration`, direction NONE), reach
 (start -> through, TOWARDS_OBJECT), withdraw (through -> carry, TOWARDS_SELF), hold (still,
-NONE). The prepare move is a minimum-jerk segment in joint space. Reach and withdraw are
+NONE). The prepare move is a minimum-jerk segment in joint space to a pose `prepare_clearance`
+above the object's top, then a straight line down onto the start pose (a joint move straight
+to the start pose would arc the hand through tall objects at the spot). Reach and withdraw are
 minimum-jerk in time along straight palm lines at the fixed palm orientation, resolved into
 joint space by IK at every trajectory point (a joint-space straight line between the two
 IK solutions would sag ~1.5 cm mid-way, into the table): positions from IK continuation,
@@ -312,6 +314,27 @@ def _timed_line(kin, q_start, p0, p1, orientation, peak_speed, cfg: MotionConfig
     return out, t, PEAK_TO_MEAN_SPEED * length / t
 
 
+def _prepare_descent(kin, start, orientation, q_start, via_height: float,
+                     cfg: MotionConfig):
+    """The end of the prepare move: the palm straight down from `via_height` onto the start
+    pose (orientation held), as (_timed_line result, duration, peak speed) starting at the
+    via pose; None when prepare_clearance < 0, the start pose is already that high, or no
+    descent from there can be planned (then the prepare is one joint move, as without it)."""
+    if cfg.prepare_clearance < 0 or via_height <= start[2] + 0.01:
+        return None
+    for height in np.linspace(via_height, start[2] + 0.01, 4):
+        via = np.array([start[0], start[1], height])
+        res = kin.solve(via, orientation, seed_configuration=q_start)
+        if not res.ok(cfg.ik_position_tolerance, cfg.ik_orientation_tolerance):
+            continue
+        try:
+            return _timed_line(kin, res.positions, via, np.asarray(start, float), orientation,
+                               cfg.prepare_descent_speed, cfg)
+        except PlanningError:
+            continue
+    return None
+
+
 def plan_swing_hand(kinematics: ArmKinematics, speed: float, alpha: float = 0.0,
                     hand_clenched: bool = False, reflex_disable_time: float = -1.0,
                     config: MotionConfig | None = None,
@@ -365,16 +388,27 @@ def plan_swing_hand(kinematics: ArmKinematics, speed: float, alpha: float = 0.0,
     t = 0.0
     dt = 1.0 / cfg.trajectory_point_rate
     if cfg.prepare_duration > 0:
+        descent = _prepare_descent(kinematics, waypoints["start"], orn, q_start,
+                                   2.0 * c[2] - cfg.table_height + cfg.prepare_clearance, cfg)
+        q_via = q_start if descent is None else descent[0][1][0]
         t_prep = max(cfg.prepare_duration,
-                     float(np.max(PEAK_TO_MEAN_SPEED * np.abs(q_start - q_init)
+                     float(np.max(PEAK_TO_MEAN_SPEED * np.abs(q_via - q_init)
                                   / (0.9 * kinematics.velocity_limits))))
-        seg = MinimumJerkSegment(q_init, q_start, t_prep)
+        seg = MinimumJerkSegment(q_init, q_via, t_prep)
         ts = sample_times(t_prep, dt)
         q, qd, _ = seg.sample(ts)
         times.append(ts[:-1])
         qs.append(q[:-1])
         qds.append(qd[:-1])
         palms.append(np.array([kinematics.forward_kinematics(qi)[0] for qi in q[:-1]]))
+        if descent is not None:  # straight down onto the start pose
+            (ts, q, qd, palm, _), t_down, _ = descent
+            times.append(t_prep + ts[:-1])
+            qs.append(q[:-1])
+            qds.append(qd[:-1])
+            palms.append(palm[:-1])
+            q_start = q[-1]
+            t_prep += t_down
         phases.append(Phase("prepare", 0.0, t_prep, Direction.NONE))
         t = t_prep
     (ts, q, qd, palm, err_r), t_reach, v_reach = _timed_line(

@@ -154,7 +154,7 @@ class TrialObjectConfig:
 class CheckConfig:
     """Live /predict_effect checks on new objects (run: check / all)."""
 
-    count: int = setting(3, "new objects checked with /predict_effect", lo=0)
+    count: int = setting(20, "new objects checked with /predict_effect", lo=0)
     seed: int = setting(1000, "seed of the checked objects")
 
 
