@@ -3,7 +3,9 @@ every benchmark's JSON so the generated docs/results.md can name them."""
 
 from __future__ import annotations
 
+import shlex
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -24,5 +26,9 @@ def commit(repo: Path = REPO) -> str:
 
 
 def provenance() -> dict:
-    """{"commit", "measured"}: what a benchmark writes beside its figures."""
-    return {"commit": commit(), "measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+    """{"commit", "measured", "command"}: what a benchmark writes beside its figures (the
+    command as it was run, arguments included)."""
+    argv = [Path(sys.argv[0]).name if sys.argv[0].endswith(".py") else sys.argv[0],
+            *sys.argv[1:]]
+    return {"commit": commit(), "measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "command": shlex.join(argv)}

@@ -199,7 +199,7 @@ def _fmt(v, nd: int = 3) -> str:
 # -------------------------------------------------------------------------------- sections
 
 def _section_config(doc: Doc, config: dict | None, timings: dict | None, rep: Report) -> None:
-    doc.heading(2, "1. Run configuration and stage timings")
+    doc.heading(2, "7. Run configuration and stage timings")
     if config:
         doc.table(["setting", "value"], [[k, _fmt(v)] for k, v in _flatten(config)],
                   "Configuration")
@@ -450,7 +450,7 @@ def _section_phase2(doc: Doc, phase2_dir: Path | None, paper: dict, rep: Report,
 
 
 def _section_scene(doc: Doc, scene_png, rep: Report) -> None:
-    doc.heading(2, "5. Perception: range image with detected objects and surfaces")
+    doc.heading(2, "1. Perception: range image with detected objects and surfaces")
     if scene_png is None or not Path(scene_png).is_file():
         doc.not_run("Range-image figure")
         rep.not_run.append("scene")
@@ -460,7 +460,7 @@ def _section_scene(doc: Doc, scene_png, rep: Report) -> None:
 
 
 def _section_predict(doc: Doc, checks: list[dict] | None, rep: Report) -> None:
-    doc.heading(2, "6. Live /predict_effect checks")
+    doc.heading(2, "5. Live /predict_effect checks")
     if not checks:
         doc.not_run("Live predict_effect checks")
         rep.not_run.append("predict_checks")
@@ -504,7 +504,7 @@ def benchmark_rows(bench: dict) -> list[list[str]]:
 
 
 def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
-    doc.heading(2, "7. Benchmarks (this machine)")
+    doc.heading(2, "6. Benchmarks (this machine)")
     if not bench:
         doc.not_run("Benchmarks (run `scripts/benchmark`)")
         rep.not_run.append("benchmarks")
@@ -535,13 +535,13 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, s
     out.mkdir(parents=True, exist_ok=True)
     ref = {**PAPER, **(paper or {})}
     rep = Report(out, out / "report.md", out / "report.html")
-    body = Doc(out)
-    _section_config(body, config, timings, rep)
+    body = Doc(out)  # results first, as a paper's results section; the set-up at the end
+    _section_scene(body, scene_png, rep)
     _section_phase1(body, Path(phase1_dir) if phase1_dir else None, ref, rep)
     _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep, relations)
-    _section_scene(body, scene_png, rep)
     _section_predict(body, predict_checks, rep)
     _section_benchmarks(body, load_benchmarks(benchmarks), rep)
+    _section_config(body, config, timings, rep)
 
     doc = Doc(out)
     doc.heading(1, title)
@@ -560,9 +560,16 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, s
               "grasp_still_share": f"grasps that left the object within "
                                    f"{100 * STILL_DISTANCE:.0f} cm (ground truth)",
               "predict_checks": "live /predict_effect matched the executed grasp"}
-    doc.table(["headline", "value"],
-              [[labels[k], _fmt(rep.headline[k])] for k in labels if k in rep.headline]
-              or [["(nothing run)", ""]], "Summary")
+    paper_says = {"paper_primitives_found": f"{len(ref['table_i'])} primitives",
+                  "grasp_speed_threshold": f"~{ref['grasp_speed_threshold']}",
+                  "categories": str(len(ref["table_iii"])),
+                  "paper_categories_found": ", ".join(ref["table_iii"]),
+                  "accuracy_perfect": f"~{100 * ref['perfect_information_gain']:.0f} % above "
+                                      "computed"}
+    doc.table(["headline", "here", "paper"],
+              [[labels[k], _fmt(rep.headline[k]), paper_says.get(k, "")]
+               for k in labels if k in rep.headline]
+              or [["(nothing run)", "", ""]], "Summary")
     if rep.not_run:
         doc.para("Not run in this report: " + ", ".join(rep.not_run) + ".")
     doc.blocks += body.blocks

@@ -89,9 +89,13 @@ def _load(path: Path) -> dict | None:
 
 
 def _source(data: dict | None, command: str) -> str:
+    """The benchmark script's command as it was run (arguments included, when its output
+    recorded them; else `command`) and the commit and time it ran at."""
     p = (data or {}).get("provenance") or {}
-    where = (f"commit {p['commit']}, {p['measured']}" if p else
-             "provenance not recorded")
+    ran = p.get("command", "")
+    if command.startswith("python scripts/") and ran.split(" ")[0].endswith(".py"):
+        command = f"python scripts/{ran}"
+    where = (f"commit {p['commit']}, {p['measured']}" if p else "provenance not recorded")
     return f"`{command}` ({where})"
 
 
@@ -99,15 +103,21 @@ def _missing(command: str) -> str:
     return f"Not measured: run `{command}`."
 
 
+def _begin(title: str, command: str, data: dict | None, needs: str | None = None
+           ) -> tuple[list[str], bool]:
+    """A section's heading, and whether its input is there (if not, the line that says which
+    command measures it follows the heading)."""
+    out = [f"## {title}", ""]
+    if not data or (needs and not data.get(needs)):
+        return out + [_missing(command), ""], False
+    return out, True
+
+
 # --- sections ---------------------------------------------------------------------------------
 
-def phase2_section(data: dict | None) -> list[str]:
-    cmd = "python scripts/benchmark_phase2.py --seeds 0 1 2"
-    out = ["## Phase II at the paper's size (batch mode)", ""]
-    if not data or not data.get("runs"):
-        return out + [_missing(cmd), ""]
+def phase2_section(data: dict, cmd: str) -> list[str]:
     runs = data["runs"]
-    out += [f"{len(runs)} seed(s) x {runs[0]['trials']} trials ({data.get('preset')} preset: "
+    out = [f"{len(runs)} seed(s) x {runs[0]['trials']} trials ({data.get('preset')} preset: "
             f"{PAPER['objects']}), grasp `{data.get('grasp')}`, {data.get('workers')} workers; "
             f"{_source(data, cmd)}.", "", figures_table(runs), ""]
     for r in runs:
@@ -122,13 +132,9 @@ def phase2_section(data: dict | None) -> list[str]:
     return out + [""]
 
 
-def phase1_section(data: dict | None) -> list[str]:
-    cmd = "python scripts/benchmark_phase1.py"
-    out = ["## Phase I in batch mode (Table I)", ""]
-    if not data or not data.get("rows"):
-        return out + [_missing(cmd), ""]
+def phase1_section(data: dict, cmd: str) -> list[str]:
     rows = data["rows"]
-    out += [f"{_source(data, cmd)}: {data['all_table_i_signatures_and_grasp_below_hit']} of "
+    out = [f"{_source(data, cmd)}: {data['all_table_i_signatures_and_grasp_below_hit']} of "
             f"{data['seeds']} seeds find every Table I signature with the grasp's final speed "
             f"below the hit's; the discovered grasp then carry lifts the box in "
             f"{_pct(data.get('grasp_carry_success_mean'))} of the trials.", "",
@@ -143,13 +149,8 @@ def phase1_section(data: dict | None) -> list[str]:
     return out + [""]
 
 
-def displacement_section(data: dict | None) -> list[str]:
-    cmd = ("python scripts/grasp_displacement.py --primitives P1/primitives.json "
-           "--json output/grasp_displacement.json")
-    out = ["## Where the grasp leaves the objects (simulator ground truth)", ""]
-    if not data or not data.get("summary"):
-        return out + [_missing(cmd), ""]
-    out += [f"The first {data['summary'].get('all', {}).get('n', '?')} trials of the paper-size "
+def displacement_section(data: dict, cmd: str) -> list[str]:
+    out = [f"The first {data['summary'].get('all', {}).get('n', '?')} trials of the paper-size "
             f"schedule, {_source(data, cmd)}, settings {data.get('settings') or 'as configured'}:",
             "", "| shape | trials | moved < 2 cm | median moved [cm] | felt by a tactile zone |",
             "|---|---|---|---|---|"]
@@ -159,13 +160,8 @@ def displacement_section(data: dict | None) -> list[str]:
     return out + [""]
 
 
-def exploration_section(data: dict | None) -> list[str]:
-    cmd = ("python scripts/benchmark_exploration.py --runs 3 "
-           "--json output/benchmark_exploration.json")
-    out = ["## Exploration throughput (batch mode)", ""]
-    if not data:
-        return out + [_missing(cmd), ""]
-    out += [_source(data, cmd) + ", medians over the runs:", "",
+def exploration_section(data: dict, cmd: str) -> list[str]:
+    out = [_source(data, cmd) + ", medians over the runs:", "",
             "| workers | Phase I executions/min | 400 executions | Phase II trials/min | "
             "2800 trials |", "|---|---|---|---|---|"]
     for key in sorted(set(data.get("phase1", {})) | set(data.get("phase2", {}))):
@@ -256,6 +252,24 @@ def main_section(folders: list[Path]) -> list[str]:
     return out + [""]
 
 
+# (title, command that measures it, its output below the inputs folder, a key it must hold,
+# the section's body); body None = the main-run rows
+SECTIONS = [
+    ("Phase II at the paper's size (batch mode)",
+     "python scripts/benchmark_phase2.py --seeds 0 1 2",
+     "benchmark_phase2/benchmark_phase2.json", "runs", phase2_section),
+    ("Phase I in batch mode (Table I)", "python scripts/benchmark_phase1.py",
+     "benchmark_phase1/summary.json", "rows", phase1_section),
+    ("Where the grasp leaves the objects (simulator ground truth)",
+     "python scripts/grasp_displacement.py --primitives P1/primitives.json "
+     "--json output/grasp_displacement.json", "grasp_displacement.json", "summary",
+     displacement_section),
+    ("The main command", "scripts/main.sh", "", None, None),
+    ("Exploration throughput (batch mode)",
+     "python scripts/benchmark_exploration.py --runs 3 --json output/benchmark_exploration.json",
+     "benchmark_exploration.json", None, exploration_section),
+]
+
 NOTES = """## How to read the figures
 
 - **Table I** groups every segment of the swing-hand executions by (hand, initial touch, final
@@ -305,11 +319,13 @@ def write_results(out: Path, main_runs: list[Path], inputs: Path = OUTPUT) -> st
              f"Written by `python -m affordance_ros.tools.results_doc` (commit {me['commit']}, "
              f"{me['measured']}) from the outputs of the commands each section names; do not "
              "edit by hand. The paper: " + PAPER["citation"].replace("\n", " ") + ".", ""]
-    parts += phase2_section(_load(inputs / "benchmark_phase2" / "benchmark_phase2.json"))
-    parts += phase1_section(_load(inputs / "benchmark_phase1" / "summary.json"))
-    parts += displacement_section(_load(inputs / "grasp_displacement.json"))
-    parts += main_section(main_runs)
-    parts += exploration_section(_load(inputs / "benchmark_exploration.json"))
+    for title, cmd, path, needs, body in SECTIONS:
+        if body is None:
+            parts += main_section(main_runs)
+            continue
+        data = _load(inputs / path)
+        head, ok = _begin(title, cmd, data, needs)
+        parts += head + (body(data, cmd) if ok else [])
     parts += NOTES
     text = "\n".join(parts)
     out.write_text(text)
