@@ -131,8 +131,9 @@ def test_missing_inputs_say_not_run(tmp_path):
                        benchmarks=tmp_path / "absent.json")
     md = rep.markdown.read_text()
     assert rep.html.is_file() and rep.figures == [] and rep.headline == {}
-    assert rep.not_run == ["configuration", "timings", "phase1", "phase2", "scene",
-                           "predict_checks", "benchmarks"]
+    # in the report's order: results first, the run's set-up last
+    assert rep.not_run == ["scene", "phase1", "phase2", "predict_checks", "benchmarks",
+                           "configuration", "timings"]
     assert md.count(": not run.") == 7
     assert "<img" not in rep.html.read_text()
 
