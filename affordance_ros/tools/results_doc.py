@@ -25,13 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
+from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.exploration import select_primitive
 from affordance_ros.core.phase2.model import EffectModel, ModelFormatError
+from affordance_ros.core.recording.jsonl import DatasetError, read_jsonl
 from affordance_ros.core.report.paper import paper_reference
+from affordance_ros.tools.phase2_batch import SIGNATURE
 from affordance_ros.tools.provenance import provenance
 from affordance_ros.tools.report import phase2_headline
 
 REPO = Path(__file__).resolve().parents[2]
 OUTPUT = REPO / "output"
+CHECKS_FORMAT = "affordance_ros/predict_checks"  # explorer's checks.jsonl
 PAPER = paper_reference()
 PAPER_TABLE_II = {ch: k for ch, (k, _) in PAPER["table_ii"].items()}
 
@@ -205,12 +210,12 @@ def main_run_row(folder: Path) -> list[str] | None:
         pass
     head = phase2_headline(folder / "phase2")
     checks = _checks(folder / "explorer" / "checks.jsonl")
-    grasp_v = "-"
-    prims = _load(folder / "phase1" / "primitives.json")
-    for p in (prims or {}).get("primitives", []):
-        if (p.get("hand_state"), p.get("initial_touch"), p.get("final_touch"), p.get("reflex"),
-                p.get("direction")) == ("open", "off", "on", True, "towards_object"):
-            grasp_v = f"{p.get('parent_speed_median', float('nan')):.3f}"
+    try:  # the grasp the run used, picked as the explorer picks it
+        grasp = select_primitive(load_primitives(folder / "phase1" / "primitives.json"),
+                                 SIGNATURE)
+        grasp_v = f"{grasp.parent_speed_median:.3f}"
+    except (ValueError, OSError):
+        grasp_v = "-"
     share = (f" ({categorised} of {instances} instances, {_pct(categorised / instances)})"
              if instances else "")
     prov = (run.get("provenance") or {})
@@ -226,10 +231,9 @@ def main_run_row(folder: Path) -> list[str] | None:
 
 def _checks(path: Path) -> str:
     try:
-        lines = path.read_text().splitlines()[1:]
-    except OSError:
+        rows = read_jsonl(path, CHECKS_FORMAT).records
+    except DatasetError:
         return "-"
-    rows = [json.loads(x) for x in lines if x.strip()]
     if not rows:
         return "-"
     ok = sum(r["match"] for r in rows)
