@@ -34,11 +34,8 @@ from affordance_ros.core.phase2.exploration import (
     select_primitive,
 )
 from affordance_ros.core.phase2.features import CHANNEL_ORDER
-from affordance_ros.tools.phase2_batch import (
-    DEFAULT_PARAMS,
-    learn,
-    phase2_config_from_yaml,
-)
+from affordance_ros.tools.batch_args import DEFAULT_PARAMS
+from affordance_ros.tools.phase2_batch import learn, phase2_config_from_yaml
 from affordance_ros.tools.provenance import provenance
 from affordance_ros.tools.results_doc import PAPER, PAPER_TABLE_II, figures_table
 

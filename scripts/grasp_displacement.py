@@ -29,7 +29,8 @@ from affordance_ros.core.motion.config import MotionConfig
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import grasp_outcome_summary, read_relation_records
 from affordance_ros.core.phase2.exploration import PRESETS, run_phase2_batch, select_primitive
-from affordance_ros.tools.phase2_batch import DEFAULT_PARAMS, phase2_config_from_yaml
+from affordance_ros.tools.batch_args import DEFAULT_PARAMS
+from affordance_ros.tools.phase2_batch import phase2_config_from_yaml
 from affordance_ros.tools.provenance import provenance
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from affordance_ros.core.common.parallel import BACKENDS, BackendError
+from affordance_ros.core.common.parallel import BackendError
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     discover_primitives,
@@ -35,8 +35,7 @@ from affordance_ros.core.phase1.exploration import (
 )
 from affordance_ros.core.phase1.report import write_phase1_report
 from affordance_ros.core.recording.jsonl import DatasetError
-
-DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
+from affordance_ros.tools.batch_args import add_batch_arguments
 
 
 def phase1_config_from_yaml(path: str | Path, node_name: str = "explorer") -> Phase1Config:
@@ -60,21 +59,12 @@ def _progress(iterable, total):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--output", default="output/phase1", help="output folder")
-    ap.add_argument("--params", default=str(DEFAULT_PARAMS), help="explorer YAML")
-    ap.add_argument("--seed", type=int)
+    add_batch_arguments(ap, output="output/phase1")
     ap.add_argument("--open-trials", type=int)
     ap.add_argument("--clenched-trials", type=int)
     ap.add_argument("--reflex-disable-probability", type=float)
-    ap.add_argument("--workers", type=int, default=2, help="PyBullet worker processes")
     ap.add_argument("--discover-only", action="store_true",
                     help="skip exploration: discover from the existing executions.jsonl")
-    ap.add_argument("--backend", choices=BACKENDS, default="local",
-                    help="local: a process pool; ray: Ray tasks (requirements-cluster.txt, "
-                         "docs/cluster.md)")
-    ap.add_argument("--address", help="ray: a running cluster's address (auto or HOST:PORT; "
-                                      "default: a local Ray with --workers CPUs for the run)")
-    ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
     out = Path(args.output)

@@ -20,7 +20,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from affordance_ros.core.common.config import node_parameters
-from affordance_ros.core.common.parallel import BACKENDS, BackendError
+from affordance_ros.core.common.parallel import BackendError
 from affordance_ros.core.phase1.discovery import load_primitives
 from affordance_ros.core.phase2.dataset import read_relations
 from affordance_ros.core.phase2.exploration import (
@@ -36,8 +36,8 @@ from affordance_ros.core.phase2.learning import (
     resplit_summary,
     write_reports,
 )
+from affordance_ros.tools.batch_args import add_batch_arguments
 
-DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "explorer.yaml"
 SIGNATURE = GRASP_SIGNATURE
 
 
@@ -72,19 +72,10 @@ def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2, **config) ->
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--primitives", required=True, help="Phase I primitives.json")
-    ap.add_argument("--output", default="output/phase2")
-    ap.add_argument("--params", default=str(DEFAULT_PARAMS), help="explorer YAML")
+    add_batch_arguments(ap, output="output/phase2")
     ap.add_argument("--preset", choices=sorted(PRESETS))
-    ap.add_argument("--seed", type=int)
     ap.add_argument("--limit", type=int, help="run only the first N trials")
-    ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-learn", action="store_true")
-    ap.add_argument("--backend", choices=BACKENDS, default="local",
-                    help="local: a process pool; ray: Ray tasks (requirements-cluster.txt, "
-                         "docs/cluster.md)")
-    ap.add_argument("--address", help="ray: a running cluster's address (auto or HOST:PORT; "
-                                      "default: a local Ray with --workers CPUs for the run)")
-    ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
     out = Path(args.output)
