@@ -62,22 +62,24 @@ from affordance_ros.nodes.common import (
     stream_qos,
 )
 
+# The learner's files: one path parameter each ('' = none), an attribute of the same name.
+FILE_PARAMETERS = {
+    "model_path": ".npz effect model to load at start ('' = none until ~/train)",
+    "dataset_path": "relation-instance JSON Lines for ~/train ('' = the /relation_instances "
+                    "received)",
+    "model_output_path": "where ~/train saves the new model ('' = keep it in memory only)",
+    "report_dir": "Table II/III, confusion matrix and learning curve of ~/train ('' = none)",
+    "relation_log_path": "append the received /relation_instances here ('' = memory only)",
+}
+
 
 class AffordanceLearner(Node):
     def __init__(self):
         super().__init__("affordance_learner")
         p = functools.partial(declare_setting, self)
 
-        self.model_path = p("model_path", "", ".npz effect model to load at start ('' = none "
-                            "until ~/train)")
-        self.dataset_path = p("dataset_path", "", "relation-instance JSON Lines for ~/train "
-                              "('' = the /relation_instances received)")
-        self.model_output_path = p("model_output_path", "", "where ~/train saves the new "
-                                   "model ('' = keep it in memory only)")
-        self.report_dir = p("report_dir", "", "Table II/III, confusion matrix and learning "
-                            "curve of ~/train ('' = none)")
-        self.relation_log_path = p("relation_log_path", "", "append the received "
-                                   "/relation_instances here ('' = memory only)")
+        for name, description in FILE_PARAMETERS.items():
+            setattr(self, name, p(name, "", description))
         self.train_behavior = p("behavior", "", "behaviour to learn ('' = the only one in the "
                                 "data)")
         self.perception_timeout = float(p(
