@@ -53,6 +53,7 @@ PRESETS = {  # boxes, cylinders, spheres
 class Phase2Config(Settings):
     """One Phase II experiment (`config/explorer.yaml`, section phase2)."""
 
+    # --- the run: its objects and approach directions
     seed: int = setting(0, "seed of the trials' objects (shape size, orientation) and "
                         "approach directions")
     boxes: int = setting(600, "box trials", lo=0)
@@ -64,9 +65,17 @@ class Phase2Config(Settings):
                               lo=0.0)
     alpha_max: float = setting(0.5, "[rad] approach direction alpha ~ U[-alpha_max, "
                                "alpha_max], below pi/2", lo=0.0, hi=math.pi / 2)
+    # --- the grasp
+    behavior_signature: str = setting(GRASP_SIGNATURE, "the discovered primitive Phase II "
+                                      "executes, by its descriptor (select_primitive)")
+    reach_object_height: bool = setting(True, "the grasp reaches at the perceived object "
+                                        "centre's height (false: the palm's lowest height "
+                                        "above the table, as in Phase I)")
+    # --- perceiving f0 and f_after
     settle_time: float = setting(0.3, "[s sim] after placing, before perceiving f0", lo=0.0)
-    home_duration: float = setting(1.0, "[s] batch mode: joint move to the home pose after "
-                                   "the grasp's retreat", lo=0.0)
+    observe_at: str = setting("grasp_end", "where f_after is observed: home (the arm beside the "
+                              "table first) or grasp_end (the paper's: the hand still at the "
+                              "object; needs the self-filter)")
     observe_hold: float = setting(0.3, "[s] still before the first f_after frame", lo=0.0)
     stable_tolerance: float = setting(0.01, "[m] observe by frames: f_after = the first frame "
                                       "whose object centre moved less than this (and that "
@@ -75,6 +84,7 @@ class Phase2Config(Settings):
                                      "rolling object to move beyond the sensor noise)", lo=0.0)
     max_observe_time: float = setting(8.0, "[s] give up waiting for the scene to settle",
                                       lo=0.0)
+    # --- batch mode only: how the in-process trial runs
     observe_until: str = setting("rest", "batch mode: how settling and observing end: rest "
                                  "(every object slower than the cell's objects.moving_speed / "
                                  "moving_angular_speed for rest_time, or gone below the table "
@@ -82,12 +92,10 @@ class Phase2Config(Settings):
                                  "frames stable_interval apart agree, as the node graph does)")
     rest_time: float = setting(0.1, "[s] observe_until rest: how long the objects stay below "
                                "the moving speeds", lo=0.0)
-    home_after_observe: bool = setting(False, "batch mode, observe_at grasp_end: move the arm "
-                                       "home after f_after (false: the trial ends at f_after; "
-                                       "every batch trial has a fresh cell, so no later step "
-                                       "needs the arm at home)")
     camera_noise: bool = setting(True, "batch mode: SR-4000 depth noise on the f0 / f_after "
                                  "frames")
+    self_filter: bool = setting(True, "batch mode: mask the robot's own links in every "
+                                "frame, as range_features does")
     # the free-space prepare move is 2 s of the ~6 s trial
     teleport_prepare: bool = setting(True, "batch mode: put the arm at the swing's start pose "
                                      "rather than simulating the prepare move to it (the "
@@ -96,16 +104,12 @@ class Phase2Config(Settings):
     # 3x cheaper
     trajectory_point_rate: float = setting(20.0, "[Hz] batch mode: IK point rate of the "
                                            "grasp's palm line", lo=0.0)
-    reach_object_height: bool = setting(True, "the grasp reaches at the perceived object "
-                                        "centre's height (false: the palm's lowest height "
-                                        "above the table, as in Phase I)")
-    observe_at: str = setting("grasp_end", "where f_after is observed: home (the arm beside the "
-                              "table first) or grasp_end (the paper's: the hand still at the "
-                              "object; needs the self-filter)")
-    self_filter: bool = setting(True, "batch mode: mask the robot's own links in every "
-                                "frame, as range_features does")
-    behavior_signature: str = setting(GRASP_SIGNATURE, "the discovered primitive Phase II "
-                                      "executes, by its descriptor (select_primitive)")
+    home_duration: float = setting(1.0, "[s] batch mode: joint move to the home pose after "
+                                   "the grasp's retreat", lo=0.0)
+    home_after_observe: bool = setting(False, "batch mode, observe_at grasp_end: move the arm "
+                                       "home after f_after (false: the trial ends at f_after; "
+                                       "every batch trial has a fresh cell, so no later step "
+                                       "needs the arm at home)")
 
     def __post_init__(self):
         if min(self.boxes, self.cylinders, self.spheres) < 0:
@@ -163,6 +167,7 @@ class ExplorerConfig(Settings):
     """The explorer node's parameters (`config/explorer.yaml`): which stages run, both
     phases' experiments, and where in the graph the services it calls live."""
 
+    # --- what runs
     run: str = setting("phase1", "stages to run: phase1 | phase2 | check, comma-separated; "
                        "all | idle (serve nothing, wait)")
     operator_mode: bool = setting(False, "hardware: no sim services, an operator places every "
@@ -171,33 +176,35 @@ class ExplorerConfig(Settings):
     output_dir: str = setting("affordance_output/explorer", "folder of the run's outputs "
                               "(phase1_trials.jsonl, append-only, resumable)")
     trial_limit: int = setting(0, "only the first N trials (0 = all)", lo=0)
-    phase1: Phase1Config = field(default_factory=Phase1Config)
-    phase2: Phase2Config = field(default_factory=Phase2Config)
-    perception_timeout: float = setting(10.0, "[s wall] wait for a /perception/objects frame",
-                                        lo=0.0)
     train_after_phase2: bool = setting(True, "call the learner's ~/train when Phase II is "
                                        "done")
+    # --- the experiments
+    phase1: Phase1Config = field(default_factory=Phase1Config)
+    phase2: Phase2Config = field(default_factory=Phase2Config)
     check: CheckConfig = field(default_factory=CheckConfig)
     trial_object: TrialObjectConfig = field(default_factory=TrialObjectConfig)
     object_spot: tuple[float, float] = setting((0.65, 0.0), "[m] x, y of the fixed reachable "
                                                "trial spot (robot base frame)")
     settle_time: float = setting(0.3, "[s wall] after spawning the Phase I object, before the "
                                  "swing", lo=0.0)
+    # --- what it calls in the graph, and how long it waits (wall clock)
+    perception_timeout: float = setting(10.0, "[s wall] wait for a /perception/objects frame",
+                                        lo=0.0)
+    behavior_action: str = setting("/motion_controller/execute_behavior", "ExecuteBehavior "
+                                   "action server")
     action_timeout: float = setting(60.0, "[s wall] per execution", lo=0.0)
-    service_timeout: float = setting(10.0, "[s wall] per service call", lo=0.0)
+    discovery_service: str = setting("/primitive_discovery/run_discovery", "Phase I discovery "
+                                     "service")
     discovery_timeout: float = setting(300.0, "[s wall] discovery + report, learning", lo=0.0)
     sim_bridge: str = setting("/sim_bridge", "prefix of the sim-only services (~/reset, "
                               "~/spawn_object)")
     tactile_reset_service: str = setting("/tactile_preprocessor/reset", "touch perception's "
                                          "reset service (std_srvs/Trigger)")
-    discovery_service: str = setting("/primitive_discovery/run_discovery", "Phase I discovery "
-                                     "service")
-    behavior_action: str = setting("/motion_controller/execute_behavior", "ExecuteBehavior "
-                                   "action server")
     learner_train_service: str = setting("/affordance_learner/train", "the learner's train "
                                          "service")
     categorize_service: str = setting("/affordance_learner/categorize_effect", "the learner's "
                                       "categorize_effect service")
+    service_timeout: float = setting(10.0, "[s wall] per service call", lo=0.0)
 
     def __post_init__(self):
         unknown = [m for m in self.stages if m not in EXPLORER_STAGES]
