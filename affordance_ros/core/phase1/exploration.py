@@ -42,15 +42,18 @@ HAND_CODES = {"open": 0, "clenched": 1}
 class Phase1Config(Settings):
     """One Phase I experiment (`config/explorer.yaml`, section phase1)."""
 
+    # --- the trials
     seed: int = setting(0, "seed of the trials' random speed, reflex disabling and object "
                         "placement")
     open_trials: int = setting(300, "swing-hand executions with the hand open", lo=0)
     clenched_trials: int = setting(100, "swing-hand executions with a clenched fist", lo=0)
+    # --- the swing: its speed V, its direction, the reflex
     min_speed: float = setting(0.0, "[m/s] V ~ U[min_speed, max_speed]", lo=0.0)
     max_speed: float = setting(0.70, "[m/s] V ~ U[min_speed, max_speed]", lo=0.0)
     alpha: float = setting(0.0, "[rad] approach azimuth (Phase I swings along one direction)")
     reflex_disable_probability: float = setting(0.3, "share of trials whose reflex is switched "
                                                 "off at a random moment", lo=0.0, hi=1.0)
+    # --- the object's placement
     position_jitter: float = setting(0.005, "[m] object placement error, x and y", lo=0.0)
     yaw_jitter: float = setting(0.05, "[rad] object orientation error", lo=0.0)
 

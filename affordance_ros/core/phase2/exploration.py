@@ -51,7 +51,8 @@ PRESETS = {  # boxes, cylinders, spheres
 
 @dataclass(frozen=True)
 class Phase2Config(Settings):
-    """One Phase II experiment (`config/explorer.yaml`, section phase2)."""
+    """One Phase II experiment (`config/explorer.yaml`, section phase2). A `preset` entry
+    (quick | default | paper: PRESETS) sets boxes, cylinders and spheres at once."""
 
     # --- the run: its objects and approach directions
     seed: int = setting(0, "seed of the trials' objects (shape size, orientation) and "
