@@ -4,9 +4,12 @@
 # the table, +z up). V = palm peak speed on the reach; alpha = approach azimuth from +x.
 motion_controller:
   ros__parameters:
-    # timing
+    # control and planning
     control_rate: 240.0            # Hz reflex / hand-command tick (sim: every physics step)
     trajectory_point_rate: 60.0    # Hz JointTrajectory point spacing
+    ik_position_tolerance: 0.005   # m plan fails beyond this
+    ik_orientation_tolerance: 0.05 # rad
+    # timing
     prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
     prepare_clearance: 0.08        # m the prepare move comes down onto the start pose from this far
                                    # above the object's top (< 0: one joint move straight there)
@@ -38,8 +41,6 @@ motion_controller:
     home_retreat_distance: 0.1     # m palm back along its approach direction...
     home_retreat_lift: 0.1         # m ...and up
     home_retreat_speed: 0.3        # m/s palm peak speed of the retreat
-    ik_position_tolerance: 0.005   # m plan fails beyond this
-    ik_orientation_tolerance: 0.05 # rad
     # palmar grasp reflex
     closing_speed: 0.8             # rad/s omega (sets the grasp/hit threshold, ~0.22 m/s)
     opening_speed: 2.0             # rad/s when the disabled reflex opens the hand

@@ -21,11 +21,16 @@ NODE_NAME = "motion_controller"
 
 @dataclass(frozen=True)
 class MotionConfig(Settings):
-    # --- timing ---------------------------------------------------------------------------
+    # --- control and planning -------------------------------------------------------------
     control_rate: float = setting(240.0, "[Hz] reflex / hand-command tick of the node (sim: 1 "
                                   "step)", lo=0.0)
     trajectory_point_rate: float = setting(60.0, "[Hz] JointTrajectory point spacing of a "
                                            "plan", lo=0.0, live=True)
+    ik_position_tolerance: float = setting(0.005, "[m] plan fails if a waypoint is missed by "
+                                           "more", lo=0.0)
+    ik_orientation_tolerance: float = setting(0.05, "[rad] plan fails if a waypoint's "
+                                              "orientation is missed by more", lo=0.0)
+    # --- timing ---------------------------------------------------------------------------
     prepare_duration: float = setting(2.0, "[s] current pose -> swing start pose (0: start "
                                       "there)", lo=0.0, live=True)
     # a joint-space move straight to the start pose arcs the hand through the region in front
@@ -88,10 +93,6 @@ class MotionConfig(Settings):
     home_retreat_lift: float = setting(0.10, "[m] ...and up (a joint move alone can sweep the "
                                        "object)", lo=0.0)
     home_retreat_speed: float = setting(0.3, "[m/s] palm peak speed of that retreat", lo=0.0)
-    ik_position_tolerance: float = setting(0.005, "[m] plan fails if a waypoint is missed by "
-                                           "more", lo=0.0)
-    ik_orientation_tolerance: float = setting(0.05, "[rad] plan fails if a waypoint's "
-                                              "orientation is missed by more", lo=0.0)
     # --- palmar grasp reflex -------------------------------------------------------------
     closing_speed: float = setting(0.8, "[rad/s] omega: finger joint speed while the reflex "
                                    "closes", lo=0.0, live=True)
