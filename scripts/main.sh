@@ -5,10 +5,15 @@
 #   scripts/main.sh            default preset, about 20 minutes, output/default/
 #   scripts/main.sh --quick    about 12 minutes, output/quick/
 #   scripts/main.sh --paper    the paper's sizes (mostly batch mode), about an hour
-# Runs scripts/setup.sh first (quick when already done). Other arguments go to the pipeline.
+# Runs scripts/setup.sh first (quick when already done), its progress on the console and in
+# .setup-last.log. Other arguments go to the pipeline.
 set -uo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-"$ROOT/scripts/setup.sh" > "$ROOT/.setup-last.log" 2>&1 || { cat "$ROOT/.setup-last.log"; exit 1; }
+"$ROOT/scripts/setup.sh" 2>&1 | tee "$ROOT/.setup-last.log"
+if [ "${PIPESTATUS[0]}" -ne 0 ]; then
+  echo "setup failed (the lines above; also in $ROOT/.setup-last.log and $ROOT/log/setup-*.txt)" >&2
+  exit 1
+fi
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 exec python -m affordance_ros.tools.pipeline "$@"

@@ -28,6 +28,45 @@ PYTHON=${PYTHON:-python3}
 ROS_SETUP=${AFFORDANCE_ROS_SETUP:-/opt/ros/jazzy/setup.bash}
 t0=$(date +%s)
 log() { printf '[setup %3ss] %s\n' "$(($(date +%s) - t0))" "$*"; }
+mkdir -p "$ROOT/log"
+# Long steps (pip, colcon) show their progress as it happens: every line goes to the step's
+# log file, the progress lines to the console, and a step that prints nothing for 6 s gets a
+# "still running" line, so the console never goes quiet for long.
+STAMP=$(mktemp)
+trap 'rm -f "$STAMP"' EXIT
+show() {  # show PREFIX REGEX LOGFILE < lines: all to LOGFILE, the matching ones to the console
+  local prefix=$1 pattern=$2 file=$3 line
+  : > "$file"
+  while IFS= read -r line; do
+    printf '%s\n' "$line" >> "$file"
+    if [[ $line =~ $pattern ]]; then log "$prefix: ${line:0:150}"; touch "$STAMP"; fi
+  done
+}
+heartbeat() {  # heartbeat WHAT: a line whenever the console was quiet for 6 s
+  local start nap=
+  start=$(date +%s)
+  trap '[ -n "$nap" ] && kill "$nap" 2>/dev/null; exit 0' TERM
+  while :; do
+    sleep 2 & nap=$!
+    wait "$nap"
+    if [ $(($(date +%s) - $(stat -c %Y "$STAMP"))) -ge 6 ]; then
+      log "$1: still running ($(($(date +%s) - start)) s)"
+      touch "$STAMP"
+    fi
+  done
+}
+step() {  # step WHAT PATTERN LOGFILE CMD...: CMD's output through show, with a heartbeat
+  local what=$1 pattern=$2 file=$3 hb rc=0
+  shift 3
+  touch "$STAMP"
+  heartbeat "$what" &
+  hb=$!
+  "$@" 2>&1 | show "$what" "$pattern" "$file" || rc=$?
+  kill "$hb" 2>/dev/null
+  wait "$hb" 2>/dev/null || true
+  return "$rc"
+}
+PIP_PROGRESS='^(Collecting|Downloading|Installing collected|Successfully installed|ERROR|error)'
 
 if [ -f "$ROS_SETUP" ]; then
   MODE=system-ros
@@ -57,9 +96,9 @@ if [ "$want" != "$have" ]; then
   log "installing pinned dependencies (${REQS[*]})"
   req_args=()
   for r in "${REQS[@]}"; do req_args+=(-r "$r"); done
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q "${req_args[@]}" 2>&1 \
-    | grep -v "is ignored: it is neither a file nor a directory" || true
-  # pip's own exit status is lost in the pipe above: verify the result instead.
+  step pip "$PIP_PROGRESS" "$ROOT/log/setup-pip.txt" \
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
+    "${req_args[@]}" || { log "pip install FAILED (log/setup-pip.txt)"; exit 1; }
   "$VENV/bin/python" -m pip check >/dev/null 2>&1 || log "warning: pip check reports conflicts"
   echo "$want" > "$VENV/.affordance-requirements.sha256"
 else
@@ -72,8 +111,9 @@ if [ "$CLUSTER" = 1 ]; then
   have=$(cat "$VENV/.affordance-cluster.sha256" 2>/dev/null || true)
   if [ "$want" != "$have" ]; then
     log "installing the cluster extra (requirements-cluster.txt)"
-    "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r requirements-cluster.txt \
-      2>&1 | grep -v "is ignored: it is neither a file nor a directory" || true
+    step pip "$PIP_PROGRESS" "$ROOT/log/setup-pip-cluster.txt" \
+      "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
+      -r requirements-cluster.txt || { log "pip install FAILED (log/setup-pip-cluster.txt)"; exit 1; }
     "$VENV/bin/python" -c "import ray" || { log "error: Ray did not install"; exit 1; }
     echo "$want" > "$VENV/.affordance-cluster.sha256"
   else
@@ -100,15 +140,18 @@ export PATH="$VENV/bin:$PATH"
 export VIRTUAL_ENV="$VENV"
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export LD_LIBRARY_PATH="$VENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-mkdir -p "$ROOT/log"
 log "colcon build"
-"$VENV/bin/colcon" --log-base "$ROOT/log" build \
+# console_direct: cmake's and make's own lines ("[ 40%] Building C object ..."), shown as
+# they come; everything goes to log/setup-colcon.txt
+step colcon '^(Starting >>>|Finished <<<|Failed|Summary:|\[ *[0-9]+%\]|CMake Error)' \
+  "$ROOT/log/setup-colcon.txt" \
+  "$VENV/bin/colcon" --log-base "$ROOT/log" build \
   --base-paths "$ROOT" "$ROOT/affordance_interfaces" \
   --build-base "$ROOT/build" --install-base "$ROOT/install" \
-  --symlink-install --event-handlers console_cohesion- status- summary+ \
+  --symlink-install --event-handlers console_direct+ console_start_end+ console_cohesion- \
+  status- summary+ \
   --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
-  > "$ROOT/log/setup-colcon.txt" 2>&1 || { tail -40 "$ROOT/log/setup-colcon.txt"; exit 1; }
-tail -2 "$ROOT/log/setup-colcon.txt"
+  || { tail -40 "$ROOT/log/setup-colcon.txt"; exit 1; }
 
 # --- 4. scripts/env.sh: everything a new shell needs (venv, ROS, this workspace) ---
 cat > "$ROOT/scripts/env.sh" <<EOF
