@@ -17,6 +17,10 @@ recording the session to MCAP from start to end):
 3. Live checks: new objects, /predict_effect, execute the grasp, compare categories.
 4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
 
+The console shows the work: the batch stages count their trials, the graph stages the trials
+the explorer has finished (the records it appends to phase1_trials.jsonl, relations.jsonl and
+checks.jsonl), each as a tqdm bar with rate and ETA; the run ends with where to look.
+
 Presets (graph trials take real time: ~9 Phase I executions/min, ~6 Phase II trials/min):
 smoke (the test suite's: every stage on the fewest trials, ~5 min here), quick (~12 min),
 default (~20 min), paper (the paper's sizes: Phase I 300+100 and Phase II 2000/400/400 in batch
@@ -35,11 +39,13 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from affordance_ros.core.phase1.discovery import load_primitives
+from affordance_ros.core.phase2.dataset import DATASET_FORMAT
 from affordance_ros.core.phase2.exploration import (
     Phase2Config,
     run_phase2_batch,
     select_primitive,
 )
+from affordance_ros.core.recording.jsonl import read_jsonl
 from affordance_ros.core.report.scene_figure import demo_scene_figure
 from affordance_ros.tools.cell_demo import config_file
 from affordance_ros.tools.graph import GraphProbe, NodeProcess, NodeProcessError, isolated_domain
@@ -161,7 +167,9 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                     "phase1.seed": seed,
                     "phase1.open_trials": p["p1_graph"][0],
                     "phase1.clenched_trials": p["p1_graph"][1]})
-                explorer.wait(timeout=3600)
+                follow_explorer(explorer, dirs["explorer"] / "phase1_trials.jsonl",
+                                sum(p["p1_graph"]), "Phase I graph executions", "exec",
+                                timeout=3600, then="primitive discovery")
                 _explorer_ok(dirs["explorer"])
                 timings["phase1_graph_executions"] = sum(p["p1_graph"])
             # The graph's discovery is what motion_controller executes (/behaviors/primitives)
@@ -191,9 +199,12 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                            "phase2.preset": p["p2_preset"], "phase2.seed": seed,
                            "check.count": p["checks"]}
             with Stage("Phase II through the graph", timings):
+                relations = dirs["explorer"] / "relations.jsonl"
                 explorer = launch("explorer", {"run": "phase2", "train_after_phase2": False,
                                                **explorer_p2}, log_name="explorer-phase2")
-                explorer.wait(timeout=7200)
+                # the explorer runs the first n_p2 trials the dataset does not hold yet
+                follow_explorer(explorer, relations, n_p2 - len(_trials_held(relations, n_p2)),
+                                "Phase II graph trials", "trial", timeout=7200)
                 _explorer_ok(dirs["explorer"])
                 timings["phase2_graph_trials"] = p["p2_graph"]
             with Stage("learning (affordance_learner ~/train)", timings):
@@ -201,13 +212,15 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 # running beside it (240 Hz streams) the same learning took 48-69 s, not 9-25.
                 pause(domain, True)
                 try:
-                    train(domain)
+                    with elapsed_line("learning (~/train reports no progress)"):
+                        train(domain)
                 finally:
                     pause(domain, False)
             with Stage("live predict_effect checks", timings):
                 explorer = launch("explorer", {"run": "check", **explorer_p2},
                                   log_name="explorer-check")
-                explorer.wait(timeout=3600)
+                follow_explorer(explorer, dirs["explorer"] / "checks.jsonl", p["checks"],
+                                "live checks", "check", timeout=3600)
                 _explorer_ok(dirs["explorer"])
         except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
             log(f"FAILED: {exc}")
@@ -222,13 +235,31 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
     timings["total"] = round(time.monotonic() - t_start, 1)
     (out / "timings.json").write_text(json.dumps(timings, indent=2))
     checks = _checks(dirs["explorer"] / "checks.jsonl")
-    report = _report(out, dirs, run_config, timings, checks)
-    log(f"report: {report}")
-    log(f"recording: {out / 'session'}")
+    report, headline = _report(out, dirs, run_config, timings, checks)
+    print(summary(out, report, headline, timings["total"], problems), flush=True)
     if problems:
         log("node shutdown problems:\n" + "\n".join(problems))
         return 1
     return 0
+
+
+def summary(out: Path, report: Path, headline: dict, seconds: float,
+            problems: list[str]) -> str:
+    """The block that ends a run: the headline figures and where to look."""
+    rule = "=" * 78
+    html = report.with_suffix(".html")
+    ended = "finished" if not problems else "FINISHED WITH NODE SHUTDOWN PROBLEMS"
+    lines = [rule, f" affordance_ros pipeline {ended} in {seconds / 60:.1f} min", ""]
+    lines += [f"   {k}: {v}" for k, v in headline.items()]
+    lines += ["", " Where to look:",
+              f"   report     {html}",
+              f"              open it in a browser: xdg-open {html}",
+              f"              (Markdown beside it: {report})",
+              f"   recording  {out / 'session'}  (MCAP; docs/recording.md)",
+              f"   results    {out / 'phase1'}, {out / 'phase2'}, {out / 'explorer'}",
+              f"   node logs  {out / 'logs'}/<node>/",
+              rule]
+    return "\n".join(lines)
 
 
 RECORDED_BEFORE_PHASE1 = ("/tactile/signal", "/hand/state", "/behaviors/events", "/joint_states")
@@ -289,6 +320,93 @@ def _progress(iterable, total):
                 mininterval=5.0, file=sys.stderr)
 
 
+REFRESH = 5.0  # [s] a bar whose count did not change redraws its elapsed time this often
+
+
+class RecordCounter:
+    """The records in a JSON Lines file that a process appends to (header line first; every
+    record one fsynced line, core.recording.jsonl): each look reads only the bytes added
+    since the last one. Counts complete lines, so a line being written is not counted."""
+
+    def __init__(self, path: Path):
+        self.path, self.offset, self.lines = Path(path), 0, 0
+
+    def count(self) -> int:
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self.offset)
+                data = f.read()
+        except FileNotFoundError:
+            return 0
+        self.offset += len(data)
+        self.lines += data.count(b"\n")
+        return max(0, self.lines - 1)
+
+
+def follow_explorer(explorer: NodeProcess, records: Path, total: int, desc: str, unit: str,
+                    timeout: float, then: str = "", poll: float = 0.5) -> int:
+    """Wait (bounded) for the explorer to exit, with a bar of the records it appends to
+    `records` (one per finished trial) from now on; `then` names what it does after the last
+    one. Returns how many it appended; fails like NodeProcess.wait."""
+    from tqdm import tqdm
+
+    counter = RecordCounter(records)
+    start = counter.count()
+    deadline = time.monotonic() + timeout
+    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, mininterval=1.0) as bar:
+        while explorer.alive() and time.monotonic() < deadline:
+            done = counter.count() - start
+            if done > bar.n:
+                bar.update(done - bar.n)
+                if then and done >= total:
+                    bar.set_postfix_str(then, refresh=False)
+            elif time.monotonic() - bar.last_print_t >= REFRESH:
+                bar.refresh()
+            time.sleep(poll)
+        done = counter.count() - start
+        bar.update(max(0, done - bar.n))
+    explorer.wait(timeout=max(1.0, deadline - time.monotonic()))
+    return done
+
+
+class elapsed_line:
+    """A step that reports no progress of its own (a service call): its elapsed time,
+    redrawn every REFRESH seconds from a thread, and no count."""
+
+    def __init__(self, desc: str):
+        self.desc = desc
+
+    def __enter__(self):
+        import threading
+
+        from tqdm import tqdm
+
+        self.bar = tqdm(desc=self.desc, bar_format="{desc}: {elapsed} elapsed",
+                        file=sys.stderr)
+        self.stop = threading.Event()
+
+        def redraw():
+            while not self.stop.wait(REFRESH):
+                self.bar.refresh()
+
+        self.thread = threading.Thread(target=redraw, daemon=True)
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.thread.join()
+        self.bar.close()
+
+
+def _trials_held(path: Path, limit: int) -> set[int]:
+    """The trial indices below `limit` that the relation dataset already holds."""
+    if not path.exists():
+        return set()
+    return {int(r["trial"]) for r in read_jsonl(path, DATASET_FORMAT).records
+            if isinstance(r.get("trial"), int) and r["trial"] < limit}
+
+
 def _explorer_ok(folder: Path) -> None:
     status = json.loads((folder / "explorer_status.json").read_text())
     if not status["ok"]:
@@ -296,8 +414,11 @@ def _explorer_ok(folder: Path) -> None:
 
 
 def _stop(nodes) -> list[str]:
+    from tqdm import tqdm
+
     problems = []
-    for n in reversed(nodes):
+    for n in tqdm(list(reversed(nodes)), desc="stopping nodes", unit="node", file=sys.stderr,
+                  mininterval=0):
         try:
             n.stop(timeout=20.0)
         except Exception as exc:  # report every node
@@ -336,9 +457,7 @@ def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dic
                        relations=dirs["explorer"] / "relations.jsonl", scene_png=scene,
                        config=config, timings=timings,
                        benchmarks=bench if bench.exists() else None, predict_checks=checks)
-    for k, v in rep.headline.items():
-        log(f"  {k}: {v}")
-    return rep.markdown
+    return rep.markdown, rep.headline
 
 
 def main(argv=None) -> int:
