@@ -95,3 +95,23 @@ def test_interfaces_generated():
     assert "category_id" in PredictEffect.Response.get_fields_and_field_types()
     assert "shape" in SpawnObject.Request.get_fields_and_field_types()
     assert "reflex_enabled" in ExecuteBehavior.Feedback.get_fields_and_field_types()
+
+
+def test_changelog_is_catkin_style_for_this_package():
+    """CHANGELOG.rst as catkin_pkg reads it: the package's title, then version sections; the
+    unreleased one is "Forthcoming" (catkin_prepare_release turns it into the version and date
+    of package.xml)."""
+    import docutils.core
+    import docutils.utils
+    from catkin_pkg.package import parse_package
+
+    text = (ROOT / "CHANGELOG.rst").read_text()
+    name = parse_package(str(ROOT / "package.xml")).name
+    assert text.splitlines()[1] == f"Changelog for package {name}"
+    doc = docutils.core.publish_doctree(text, settings_overrides={
+        "report_level": docutils.utils.Reporter.ERROR_LEVEL, "halt_level": 2})
+    # a single version section becomes the document's subtitle (catkin_pkg reads both)
+    titles = [t.astext() for t in doc.findall(
+        lambda n: isinstance(n, (docutils.nodes.title, docutils.nodes.subtitle)))]
+    assert titles[:2] == [f"Changelog for package {name}", "Forthcoming"], titles
+    assert len(list(doc.findall(docutils.nodes.list_item))) >= 5
