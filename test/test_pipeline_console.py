@@ -60,6 +60,15 @@ def test_follow_explorer_counts_what_the_process_appends(tmp_path, capsys):
     assert any(f"| {k}/4 [" in err for k in (1, 2, 3)), err
 
 
+def test_follow_explorer_redraws_while_no_record_comes(tmp_path, capsys):
+    path = tmp_path / "phase1_trials.jsonl"
+    proc = _writer(tmp_path, path, 1, 2.0)
+    assert follow_explorer(proc, path, 1, "executions", "exec", timeout=60, poll=0.1,
+                           refresh=0.4) == 1
+    err = capsys.readouterr().err
+    assert err.count("0/1 [") >= 3, err  # the elapsed time kept moving before the record
+
+
 def test_follow_explorer_fails_when_the_process_fails(tmp_path):
     path = tmp_path / "checks.jsonl"
     proc = _writer(tmp_path, path, 1, 0.1, code=3)

@@ -344,24 +344,29 @@ class RecordCounter:
 
 
 def follow_explorer(explorer: NodeProcess, records: Path, total: int, desc: str, unit: str,
-                    timeout: float, then: str = "", poll: float = 0.5) -> int:
+                    timeout: float, then: str = "", poll: float = 0.5,
+                    refresh: float = REFRESH) -> int:
     """Wait (bounded) for the explorer to exit, with a bar of the records it appends to
-    `records` (one per finished trial) from now on; `then` names what it does after the last
-    one. Returns how many it appended; fails like NodeProcess.wait."""
+    `records` (one per finished trial) from now on, redrawn (elapsed time) at least every
+    `refresh` seconds; `then` names what it does after the last one. Returns how many it
+    appended; fails like NodeProcess.wait."""
     from tqdm import tqdm
 
     counter = RecordCounter(records)
     start = counter.count()
     deadline = time.monotonic() + timeout
-    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, mininterval=1.0) as bar:
+    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, mininterval=0) as bar:
+        drawn = time.monotonic()
         while explorer.alive() and time.monotonic() < deadline:
             done = counter.count() - start
             if done > bar.n:
-                bar.update(done - bar.n)
                 if then and done >= total:
                     bar.set_postfix_str(then, refresh=False)
-            elif time.monotonic() - bar.last_print_t >= REFRESH:
+                bar.update(done - bar.n)
+                drawn = time.monotonic()
+            elif time.monotonic() - drawn >= refresh:
                 bar.refresh()
+                drawn = time.monotonic()
             time.sleep(poll)
         done = counter.count() - start
         bar.update(max(0, done - bar.n))
