@@ -80,6 +80,29 @@ def test_smoke_pipeline_end_to_end(smoke_pipeline):
     np.testing.assert_allclose([list(r.effect) for r in relations], ds.effect[graph])
 
 
+
+def test_smoke_pipeline_console_shows_the_work(smoke_pipeline):
+    """Every long stage's bar reached its count (the graph stages' from the records the
+    explorer appended), learning showed its elapsed time, and the run ended with where to
+    look."""
+    import re
+
+    from affordance_ros.tools.pipeline import PRESETS
+
+    assert smoke_pipeline.returncode == 0, smoke_pipeline.log[-6000:]
+    log, p = smoke_pipeline.log, PRESETS["smoke"]
+    n1 = sum(p["p1_graph"])
+    for desc, n in (("Phase I graph executions", n1), ("Phase II batch trials", p["p2_batch"]),
+                    ("Phase II graph trials", p["p2_graph"]), ("live checks", p["checks"])):
+        assert re.search(rf"{desc}: 100%\|[^|]*\| {n}/{n} \[", log), (desc, log[-6000:])
+    assert re.search(r"stopping nodes: 100%\|[^|]*\| (\d+)/\1 \[", log)
+    assert re.search(r"Phase I graph executions: +\d+%\|[^|]*\| [1-9]\d*/", log)  # it moved
+    assert "learning (~/train reports no progress): " in log
+    html = smoke_pipeline.out / "report" / "report.html"
+    tail = log[log.index("Where to look:"):]
+    assert f"xdg-open {html}" in tail and str(smoke_pipeline.out / "session") in tail
+    assert html.is_file()
+
 def test_graph_trial_is_the_batch_trial(smoke_pipeline):
     """The explorer's Phase II trial through the graph and the same seeded trial in the batch
     cell (core.phase2.trial: one procedure, two cells) give the same relation instance, up to
