@@ -181,6 +181,17 @@ def test_graph_run_counts_and_threshold_from_its_executions(outputs, tmp_path):
     assert f"({n_open} open, {len(records) - n_open} clenched, seed " in md
     assert "here **" in md.split("Grasp/hit speed threshold")[1].split("\n")[0]
 
+    # primitive_discovery writes the default Phase I settings into a graph run's header: the
+    # seed is the run's (its config), not the header's 0
+    header = json.loads(lines[0])
+    header["source"], header["config"]["seed"] = "graph", 0
+    (p1 / "executions.jsonl").write_text(
+        "\n".join([json.dumps(header), *map(json.dumps, records)]) + "\n")
+    md = write_report(tmp_path / "g", phase1_dir=p1, config={"seed": 551}).markdown.read_text()
+    assert f"({n_open} open, {len(records) - n_open} clenched, seed 551)" in md
+    md = write_report(tmp_path / "u", phase1_dir=p1).markdown.read_text()  # seed unknown
+    assert f"({n_open} open, {len(records) - n_open} clenched)" in md and "seed ?" not in md
+
 
 def test_cli(outputs, tmp_path):
     from affordance_ros.tools.report import main

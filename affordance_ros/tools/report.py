@@ -100,16 +100,21 @@ def _held_at_end(record: dict) -> bool:
     return bool(touch) and int(touch[-1]) == int(TouchState.ON)
 
 
-def _execution_counts(dataset_path: Path) -> dict:
+def _execution_counts(dataset_path: Path, seed: int | None = None) -> dict:
     """{open_trials, clenched_trials, seed} of a Phase I executions.jsonl as executed (the
-    primitives' metadata of a graph run does not carry them); {} when unreadable."""
+    primitives' metadata of a graph run does not carry them); {} when unreadable. The header
+    of a graph run's file (primitive_discovery's) holds the default Phase I settings, not the
+    explorer's: its seed is `seed` (the run's), left out when not given."""
     try:
         ds = load_phase1_dataset(dataset_path)
+        with open(dataset_path, encoding="utf-8") as f:
+            graph = json.loads(f.readline()).get("source") == "graph"
     except (ValueError, OSError):
         return {}
     hands = [r["hand_state"] for r in ds.records]
-    return {"open_trials": hands.count("open"), "clenched_trials": hands.count("clenched"),
-            "seed": ds.config.seed}
+    out = {"open_trials": hands.count("open"), "clenched_trials": hands.count("clenched")}
+    seed = seed if graph else ds.config.seed
+    return out if seed is None else {**out, "seed": seed}
 
 
 def grasp_threshold(dataset_path: Path) -> dict | None:
@@ -235,7 +240,8 @@ def _is_figure_key(key: str) -> bool:
     return bool(re.search(r"per_min|per_s|_executions$|_trials$|_count$|count_", key))
 
 
-def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report) -> None:
+def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report,
+                    seed: int | None = None) -> None:
     doc.heading(2, "2. Phase I: behaviour primitives (Table I, Figure 5)")
     prims_file = phase1_dir / "primitives.json" if phase1_dir else None
     if prims_file is None or not prims_file.is_file():
@@ -254,9 +260,10 @@ def _section_phase1(doc: Doc, phase1_dir: Path | None, paper: dict, rep: Report)
     for p in primitives:
         if p.label:
             by_label.setdefault((p.label, p.hand_state), []).append(p)
-    p1 = meta.get("phase1") or _execution_counts(phase1_dir / "executions.jsonl")
+    p1 = meta.get("phase1") or _execution_counts(phase1_dir / "executions.jsonl", seed)
     doc.para(f"{meta.get('executions', '?')} swing-hand executions ({p1.get('open_trials', '?')}"
-             f" open, {p1.get('clenched_trials', '?')} clenched, seed {p1.get('seed', '?')}); "
+             f" open, {p1.get('clenched_trials', '?')} clenched"
+             f"{', seed ' + str(p1['seed']) if 'seed' in p1 else ''}); "
              f"**{len(primitives)} primitives** discovered "
              f"({sum(p.hand_state == 'open' for p in primitives)} open hand, "
              f"{sum(p.hand_state == 'clenched' for p in primitives)} clenched). Labels come "
@@ -537,7 +544,8 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, s
     rep = Report(out, out / "report.md", out / "report.html")
     body = Doc(out)  # results first, as a paper's results section; the set-up at the end
     _section_scene(body, scene_png, rep)
-    _section_phase1(body, Path(phase1_dir) if phase1_dir else None, ref, rep)
+    _section_phase1(body, Path(phase1_dir) if phase1_dir else None, ref, rep,
+                    seed=(config or {}).get("seed"))
     _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep, relations)
     _section_predict(body, predict_checks, rep)
     _section_benchmarks(body, load_benchmarks(benchmarks), rep)
