@@ -36,6 +36,9 @@ class RangeImage:
     orientation: np.ndarray
     stamp: float
     frame_id: str = "camera_optical_frame"
+    # (H, W) int32 PyBullet body id seen by each pixel (-1 = none); only when rendered with
+    # segmentation=True (ground truth for tests; a real camera has none)
+    segmentation: np.ndarray | None = None
 
     def points_optical(self) -> np.ndarray:
         """(H, W, 3) points in the optical frame [m] (NaN where invalid)."""
@@ -139,9 +142,10 @@ class RangeCamera:
         )
 
     def render(self, client_id: int, position=None, orientation=None, stamp: float = 0.0,
-               noise: bool = True) -> RangeImage:
+               noise: bool = True, segmentation: bool = False) -> RangeImage:
         """Render one frame in physics client `client_id` from the optical-frame pose
-        (defaults to the configured mount). `noise=False` gives the ideal depth."""
+        (defaults to the configured mount). `noise=False` gives the ideal depth;
+        `segmentation=True` also fills RangeImage.segmentation (same render)."""
         import pybullet
 
         if position is None or orientation is None:
@@ -151,14 +155,14 @@ class RangeCamera:
         position = np.asarray(position, float)
         orientation = np.asarray(orientation, float)
         c = self.config
-        _, _, _, zbuf, _ = pybullet.getCameraImage(
+        _, _, _, zbuf, seg = pybullet.getCameraImage(
             c.width,
             c.height,
             viewMatrix=self.view_matrix(pybullet, position, orientation),
             projectionMatrix=self.projection_matrix(pybullet),
             renderer=pybullet.ER_TINY_RENDERER,
             shadow=0,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            flags=0 if segmentation else pybullet.ER_NO_SEGMENTATION_MASK,
             physicsClientId=client_id,
         )
         zbuf = np.reshape(np.asarray(zbuf, dtype=np.float64), (c.height, c.width))
@@ -167,8 +171,11 @@ class RangeCamera:
         if noise and c.noise_sigma > 0:
             sigma = c.noise_sigma * (1.0 + c.noise_low_confidence_gain * (1.0 - conf))
             depth = depth + self.rng.normal(0.0, 1.0, depth.shape) * sigma
+        seg = (np.reshape(np.asarray(seg, dtype=np.int32), (c.height, c.width))
+               if segmentation else None)
         return RangeImage(depth.astype(np.float32), conf, self.intrinsics, position,
-                          orientation / np.linalg.norm(orientation), float(stamp))
+                          orientation / np.linalg.norm(orientation), float(stamp),
+                          segmentation=seg)
 
     def depth_from_buffer(self, zbuf: np.ndarray) -> np.ndarray:
         """OpenGL depth buffer in [0, 1] -> metric z-depth; NaN for background and for radial

@@ -586,9 +586,11 @@ class SimCell(PyBulletClientOwner):
                 contact[k] = True
         return force, contact
 
-    def render_camera(self, noise: bool = True) -> RangeImage:
-        """Render the range camera from its mount (~12.5 ms); stamp = sim time."""
-        return self.camera.render(self.client, stamp=self.time, noise=noise)
+    def render_camera(self, noise: bool = True, segmentation: bool = False) -> RangeImage:
+        """Render the range camera from its mount (~12.5 ms); stamp = sim time.
+        segmentation=True: RangeImage.segmentation holds the body id per pixel."""
+        return self.camera.render(self.client, stamp=self.time, noise=noise,
+                                  segmentation=segmentation)
 
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Optical frame pose in the world (position, quaternion xyzw)."""
