@@ -23,6 +23,9 @@ range_features:
     plane_fit_samples: 1500
     # 3. connected components; pixels this far behind a neighbour (occlusion) are cut first
     depth_jump_threshold: 0.08      # 0 = off
+    # 3b. split a component whose pixels this far above the table (unfiltered depth) fall
+    #     into separate pieces: objects joined by the table strip between them (0 = off)
+    split_core_height: 0.03
     connectivity: 8
     min_object_pixels: 40
     # 4. erosion of each object's boundary

@@ -70,6 +70,11 @@ class RangeFeaturesConfig(Settings):
                                           "neighbour (occlusion boundaries) are cut before "
                                           "the connected components (0 = off)", lo=0.0,
                                           live=True)
+    split_core_height: float = setting(
+        0.03, "[m] 3b. a component whose pixels more than this above the table (unfiltered "
+        "depth) fall into several pieces of min_object_pixels is split between them: "
+        "objects joined by the table strip between them (0 = off; not in the paper)",
+        lo=0.0, live=True)
     connectivity: int = setting(8, "3. connected components of object pixels: 4 or 8 "
                                 "neighbours", lo=4, hi=8)
     min_object_pixels: int = setting(40, "3. components with fewer pixels are dropped", lo=1,
@@ -137,9 +142,9 @@ class RangeFeaturesConfig(Settings):
         if not 0.0 <= self.confidence_threshold <= 1.0:
             raise ValueError("confidence_threshold must be in [0, 1]")
         if min(self.table_tolerance, self.support_margin, self.support_fraction,
-               self.depth_jump_threshold) < 0:
+               self.depth_jump_threshold, self.split_core_height) < 0:
             raise ValueError("table_tolerance, support_margin, support_fraction and "
-                             "depth_jump_threshold must be >= 0")
+                             "depth_jump_threshold and split_core_height must be >= 0")
         if not self.top_band > 0 or not self.table_median_max_change > 0:
             raise ValueError("top_band and table_median_max_change must be > 0")
         if not self.roi_camera_max_height > 0:

@@ -109,6 +109,8 @@ class RangeFeatureExtractor:
             in_roi = valid & st.roi_mask(pts_t, cfg.roi_world_min, cfg.roi_world_max)
             table_h = cfg.table_height
             above = st.above_table_mask(pts_t[..., 2], table_h, cfg.table_tolerance)
+            # height above the table = coef * depth + offset (for the unfiltered depth)
+            h_coef, h_off = self._transform_maps(rot)[2], np.float32(trans[2] - table_h)
         else:
             pts_c = st.back_project(zc, xn, yn)
             in_roi = valid & st.roi_mask(pts_c, cfg.roi_camera_min, cfg.roi_camera_max)
@@ -123,12 +125,19 @@ class RangeFeatureExtractor:
                 height = pts_c @ n.astype(np.float32) + np.float32(d)
                 above = st.above_table_mask(height, 0.0, cfg.table_tolerance)
                 in_roi &= height <= cfg.roi_camera_max_height
+            h_coef, h_off = (xn * np.float32(n[0]) + yn * np.float32(n[1])
+                             + np.float32(n[2])), np.float32(d)
         obj_mask = in_roi & above
         if cfg.depth_jump_threshold > 0:
             obj_mask &= ~st.depth_jump_mask(zc, cfg.depth_jump_threshold)
         table_mask = in_roi & ~above
 
         labels, stats = st.label_components(obj_mask, cfg.min_object_pixels, cfg.connectivity)
+        if cfg.split_core_height > 0 and len(stats):
+            with np.errstate(invalid="ignore"):
+                core = h_coef * depth + h_off > cfg.split_core_height
+            labels, stats = st.split_bridged_components(labels, stats, core,
+                                                        cfg.min_object_pixels, cfg.connectivity)
         found = []
         for i, row in enumerate(stats):
             obj = self._process_object(i + 1, labels, row, depth, xn, yn, pinhole, rot, trans,

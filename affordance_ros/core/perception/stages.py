@@ -274,6 +274,61 @@ def label_components(mask: np.ndarray, min_pixels: int, connectivity: int = 8
     return lut[labels], stats[order + 1].copy()
 
 
+def split_bridged_components(labels: np.ndarray, stats: np.ndarray, core: np.ndarray,
+                             min_pixels: int, connectivity: int = 8
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 3b (not in the paper): split components that hold two or more separate *cores*.
+
+    Objects a few centimetres apart are joined by the strip of table between them when the
+    table test runs on a median-filtered depth (the median pulls the strip's pixels up to the
+    objects' depth). `core` = the object pixels clearly above the table on the unfiltered
+    depth; a component whose core falls into several pieces of at least `min_pixels` each is
+    split, every pixel going to the nearest piece (L2 in the image). Components with at most
+    one such piece keep exactly their pixels. Returns (labels, stats) as label_components
+    does (numbered by area, largest first)."""
+    if len(stats) < 1:
+        return labels, stats
+    core_lab, core_stats = label_components(core & (labels > 0), min_pixels, connectivity)
+    if len(core_stats) < 2:
+        return labels, stats
+    # parent component of each core piece (a core piece lies inside one component)
+    flat = core_lab.ravel()
+    ids, first = np.unique(flat, return_index=True)
+    parent = np.zeros(len(core_stats), np.int64)
+    parent[ids[ids > 0] - 1] = labels.ravel()[first[ids > 0]]
+    split = np.nonzero(np.bincount(parent, minlength=len(stats) + 1) >= 2)[0]
+    if not len(split):
+        return labels, stats
+    out = labels.copy()
+    seeds = np.isin(core_lab, np.nonzero(np.isin(parent, split))[0] + 1)
+    _, near = cv2.distanceTransformWithLabels(np.ascontiguousarray(~seeds, np.uint8),
+                                              cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL)
+    lut = np.zeros(int(near.max()) + 1, np.int32)
+    lut[near[seeds]] = core_lab[seeds]
+    nxt = len(stats) + 1
+    for comp in split:
+        m = labels == comp
+        piece = lut[near[m]]  # core piece nearest to each pixel
+        new = np.zeros(len(piece), np.int32)
+        for k in np.unique(piece):
+            new[piece == k] = nxt
+            nxt += 1
+        out[m] = new
+    # renumber by area, largest first; stats from the new label image
+    ids = np.unique(out[out > 0])
+    rows = []
+    for i in ids:
+        yy, xx = np.nonzero(out == i)
+        rows.append((xx.min(), yy.min(), xx.max() - xx.min() + 1, yy.max() - yy.min() + 1,
+                     len(yy), i))
+    rows = [r for r in rows if r[4] >= min_pixels]
+    rows.sort(key=lambda r: (-r[4], r[1], r[0]))
+    lut2 = np.zeros(int(out.max()) + 1, np.int32)
+    for rank, r in enumerate(rows, start=1):
+        lut2[r[5]] = rank
+    return lut2[out], np.array([r[:5] for r in rows], dtype=stats.dtype).reshape(-1, 5)
+
+
 # ----------------------------------------------------------------------------- 4-5 filters
 
 
