@@ -58,6 +58,10 @@ range_features:
     far_edge_padding_px: 3.5
     support_margin: 0.04
     support_fraction: 0.55
+    # another object's pixels this much nearer, within occluder_reach_px, hide the object: if
+    # they border its lowest visible part it rests on the table (0 = off)
+    occluder_step: 0.03
+    occluder_reach_px: 3
     # node (not the core): inputs and outputs
     use_camera_pose: true          # ROI in the world frame from the latched /camera/pose
     publish_debug_image: true      # /perception/debug_image (bgr8), only while subscribed

@@ -11,6 +11,12 @@ load on the machine; OpenCV may use a second thread, so CPU can exceed wall time
 Targets on the 2-core dev machine: median <= 5 ms (1 object), <= 8 ms (5 objects), p99 < 3x
 the median.
 
+Cluttered tables: `--clutter-scenes` seeded scenes of 5 objects of 8-25 cm spread over the
+table, at least 3 cm apart, many a few centimetres from a neighbour (core.sim.scenes), each
+timed `--clutter-repeats` times in rotation; prints the median and p99 per frame [ms, wall
+clock and CPU] and how many of the objects with >= 150 visible pixels were found unmerged.
+Target: median <= 6 ms, p99 <= 3x the median.
+
 Robot self-filter: three scenes with one box and the arm posed (at rest, out of the table
 region; the hand beside the box; the hand over the table), each frame processed without the
 filter and with it as range_features runs it (link frames from the joint positions through
@@ -19,7 +25,7 @@ the two alternate frame by frame, `--filter-runs` times. Prints per scene the me
 runs of each run's median [ms, wall clock] and CPU time: without, with, the difference, and the
 filter's own cost (FK + mask). Target: the filter's own cost <= 2 ms a frame.
 Usage: scripts/benchmark_perception.py [--frames 300] [--renders 20] [--seed 0]
-           [--filter-runs 3]
+           [--filter-runs 3] [--clutter-scenes 60] [--clutter-repeats 5]
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ import numpy as np  # noqa: E402
 from affordance_ros.core.cell.geometry import matrix_to_quaternion, rot_x, rot_z  # noqa: E402
 from affordance_ros.core.perception import RangeFeatureExtractor  # noqa: E402
 from affordance_ros.core.sim.cell import SimCell  # noqa: E402
+from affordance_ros.core.sim.scenes import cluttered_scene, score_scene  # noqa: E402
 from affordance_ros.tools.benchmark import write_figures  # noqa: E402
 
 SCENE_OBJECTS = [  # (shape, dims [m], (x, y), rotation)
@@ -67,6 +74,41 @@ def time_core(extractor: RangeFeatureExtractor, frames, pose, n_frames: int
         extractor.process(img.depth, img.confidence, img.intrinsics, pose)
         wall[k], cpu[k] = time.perf_counter() - t0, time.process_time() - c0
     return wall * 1e3, cpu * 1e3
+
+
+def time_clutter(cell: SimCell, extractor: RangeFeatureExtractor, n_scenes: int,
+                 repeats: int, seed: int) -> dict:
+    """Cluttered 5-object frames: per-frame wall/CPU time [ms] and the detection count."""
+    scenes = [cluttered_scene(cell, np.random.default_rng([seed, 24, k]), n_objects=5)
+              for k in range(n_scenes)]
+    found = big = 0
+    for sc in scenes:
+        img = sc.image
+        res = extractor.process(img.depth, img.confidence, img.intrinsics,
+                                (img.position, img.orientation))
+        score = score_scene(sc, res)
+        merged = {i for grp in score.merged for i in grp}
+        for i, o in enumerate(sc.objects):
+            if o.visible_pixels >= 150:
+                big += 1
+                found += score.matched[i] is not None and i not in merged
+    frames = [sc.image for sc in scenes]
+    poses = [(img.position, img.orientation) for img in frames]
+    for img, pose in zip(frames[:5], poses[:5]):  # warm-up
+        extractor.process(img.depth, img.confidence, img.intrinsics, pose)
+    n = n_scenes * repeats
+    wall, cpu = np.empty(n), np.empty(n)
+    for k in range(n):
+        img, pose = frames[k % n_scenes], poses[k % n_scenes]
+        c0, t0 = time.process_time(), time.perf_counter()
+        extractor.process(img.depth, img.confidence, img.intrinsics, pose)
+        wall[k], cpu[k] = time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu = wall * 1e3, cpu * 1e3
+    med, p99 = np.percentile(wall, [50, 99])
+    cmed, cp99 = np.percentile(cpu, [50, 99])
+    return {"scenes": n_scenes, "frames": n, "objects_150px": big, "found_150px": found,
+            "median_ms": float(med), "p99_ms": float(p99), "cpu_median_ms": float(cmed),
+            "cpu_p99_ms": float(cp99)}
 
 
 FILTER_SCENES = {  # name: palm position (None = rest pose), palm approach axis, fingers axis
@@ -144,6 +186,10 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--filter-runs", type=int, default=3,
                     help="runs of the self-filter comparison (each frames / 3 frames)")
+    ap.add_argument("--clutter-scenes", type=int, default=60,
+                    help="cluttered 5-object scenes (rendered once each)")
+    ap.add_argument("--clutter-repeats", type=int, default=5,
+                    help="timed passes over the cluttered scenes")
     ap.add_argument("--json", help="write the figures here (machine-readable)")
     args = ap.parse_args()
     if args.frames < 200:
@@ -175,6 +221,16 @@ def main() -> int:
                 if p is not None:
                     target = 5.0 if n == 1 else 8.0
                     ok &= bool(med <= target and p99 < 3 * med and found == n)
+        clutter = time_clutter(cell, extractor, args.clutter_scenes, args.clutter_repeats,
+                               args.seed)
+        c = clutter
+        clutter_ok = c["median_ms"] <= 6.0 and c["p99_ms"] <= 3 * c["median_ms"]
+        print(f"\ncluttered tables, 5 objects of 8-25 cm: {c['scenes']} scenes x "
+              f"{args.clutter_repeats} = {c['frames']} frames; found "
+              f"{c['found_150px']}/{c['objects_150px']} objects with >= 150 visible px")
+        print(f"  median {c['median_ms']:.2f}  p99 {c['p99_ms']:.2f}  p99/med "
+              f"{c['p99_ms'] / c['median_ms']:.2f}  cpu median {c['cpu_median_ms']:.2f}  "
+              f"cpu p99 {c['cpu_p99_ms']:.2f}   [ms]")
         n_filter = max(50, args.frames // 3)
         print(f"\nrobot self-filter, one box, {args.filter_runs} runs x {n_filter} frames "
               f"(median of the run medians; wall clock, cpu = process time)")
@@ -194,9 +250,12 @@ def main() -> int:
     print("targets (pose; median <= 5 / 8 ms, p99 < 3 x median):", "met" if ok else "MISSED")
     print("self-filter target (its own cost <= 2 ms a frame):",
           "met" if filter_ok else "MISSED")
+    print("cluttered target (median <= 6 ms, p99 <= 3 x median):",
+          "met" if clutter_ok else "MISSED")
     write_figures(args.json, {"scenes": figures, "targets_met": ok,
                               "self_filter": filt,
-                              "self_filter_target_met": filter_ok})
+                              "self_filter_target_met": filter_ok,
+                              "clutter": clutter, "clutter_target_met": clutter_ok})
     return 0
 
 

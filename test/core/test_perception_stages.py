@@ -439,21 +439,27 @@ def test_object_centre_top_method_and_support():
     side = np.column_stack([np.full(300, 0.4), rng.uniform(-0.1, 0.1, 300),
                             rng.uniform(0.012, 0.25, 300)])  # its near side, cut at the table
     pts = camera_points(np.vstack([top, side]))
-    c_cam, c_t = st.object_centre(pts, rot, trans, 0.0, "top", 0.02, 0.0, F)
-    assert np.allclose(c_t, (0.3, 0.0, 0.15), atol=0.005)
+    c_cam, c_t, limited = st.object_centre(pts, rot, trans, 0.0, "top", 0.02, 0.0, F)
+    assert np.allclose(c_t, (0.3, 0.0, 0.15), atol=0.005) and not limited
     assert np.allclose(rot @ c_cam + trans, c_t)
     lifted = pts + rot.T @ np.array([0.0, 0.0, 0.4])  # the box 40 cm up: bottom edge seen
-    _, c_l = st.object_centre(lifted, rot, trans, 0.0, "top", 0.02, 0.0, F)
+    _, c_l, _ = st.object_centre(lifted, rot, trans, 0.0, "top", 0.02, 0.0, F)
     assert c_l[2] == pytest.approx((0.412 + 0.7) / 2, abs=0.003)
+    # the same lifted box with its lowest points bordering a nearer object: its support is
+    # hidden, not missing, so it rests on the table, and the centre says so
+    low = (rot @ lifted.T).T[:, 2] + trans[2] < 0.45
+    _, c_o, limited = st.object_centre(lifted, rot, trans, 0.0, "top", 0.02, 0.0, F,
+                                       occluded=low)
+    assert c_o[2] == pytest.approx(0.7 / 2, abs=0.003) and limited
     # 10 cm up reads as resting: the lowest point is within support_fraction x the top height
     # (what a sphere, whose lower part is hidden, needs)
-    _, c_r = st.object_centre(pts + rot.T @ np.array([0.0, 0.0, 0.1]), rot, trans, 0.0, "top",
-                              0.02, 0.0, F, 0.04, 0.55)
+    _, c_r, _ = st.object_centre(pts + rot.T @ np.array([0.0, 0.0, 0.1]), rot, trans, 0.0,
+                                 "top", 0.02, 0.0, F, 0.04, 0.55)
     assert c_r[2] == pytest.approx(0.2, abs=0.003)
     shifted = st.object_centre(pts, rot, trans, 0.0, "top", 0.02, 3.0, F)[1]
     view = _unit(c_t[:2] - trans[:2])
     assert (shifted[:2] - c_t[:2]) @ view > 0  # the far-edge correction pushes away
-    c_mean, _ = st.object_centre(pts, rot, trans, 0.0, "centroid")
+    c_mean, _, _ = st.object_centre(pts, rot, trans, 0.0, "centroid")
     assert np.allclose(c_mean, pts.mean(axis=0))
     assert st.object_centre(pts)[1] is None
 

@@ -132,6 +132,13 @@ class RangeFeaturesConfig(Settings):
                                     "max(support_margin, support_fraction x top height) of "
                                     "the table", lo=0.0, live=True)
     support_fraction: float = setting(0.55, "9. see support_margin", lo=0.0, live=True)
+    # not in the paper: on a cluttered table a nearer object hides the lower part of one
+    # behind it, which the support test would otherwise take for a lifted object
+    occluder_step: float = setting(0.03, "[m] 9. another object's pixels this much nearer "
+                                   "than an object's, within occluder_reach_px of it, hide "
+                                   "it: if they border its lowest visible part it rests on "
+                                   "the table (0 = off)", lo=0.0, live=True)
+    occluder_reach_px: int = setting(3, "[px] 9. see occluder_step", lo=1, hi=5)
 
     def __post_init__(self):
         for name in ("roi_world_min", "roi_world_max", "roi_camera_min", "roi_camera_max"):
@@ -142,9 +149,10 @@ class RangeFeaturesConfig(Settings):
         if not 0.0 <= self.confidence_threshold <= 1.0:
             raise ValueError("confidence_threshold must be in [0, 1]")
         if min(self.table_tolerance, self.support_margin, self.support_fraction,
-               self.depth_jump_threshold, self.split_core_height) < 0:
+               self.depth_jump_threshold, self.split_core_height, self.occluder_step) < 0:
             raise ValueError("table_tolerance, support_margin, support_fraction and "
-                             "depth_jump_threshold and split_core_height must be >= 0")
+                             "depth_jump_threshold, split_core_height and occluder_step "
+                             "must be >= 0")
         if not self.top_band > 0 or not self.table_median_max_change > 0:
             raise ValueError("top_band and table_median_max_change must be > 0")
         if not self.roi_camera_max_height > 0:

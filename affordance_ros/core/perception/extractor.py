@@ -168,7 +168,8 @@ class RangeFeatureExtractor:
         left after erosion and pruning (slivers along depth edges, noise)."""
         cfg = self.config
         x0, y0, bw, bh = (int(v) for v in row[:4])
-        pad = cfg.median_kernel_size // 2 + cfg.gaussian_kernel_size // 2 + cfg.normal_step
+        pad = max(cfg.median_kernel_size // 2 + cfg.gaussian_kernel_size // 2 + cfg.normal_step,
+                  2 * cfg.occluder_reach_px)
         hh, ww = depth.shape
         ys = slice(max(0, y0 - pad), min(hh, y0 + bh + pad))
         xs = slice(max(0, x0 - pad), min(ww, x0 + bw + pad))
@@ -208,13 +209,19 @@ class RangeFeatureExtractor:
         for sf, s in surfaces:
             remap[s] = rank.get(id(sf), 0)
 
-        centre, centre_t = st.object_centre(pts[m0], rot, trans, table_h, cfg.centre_method,
-                                            cfg.top_band, cfg.far_edge_padding_px, pinhole.fy,
-                                            cfg.support_margin, cfg.support_fraction)
+        occluded = None
+        if cfg.occluder_step > 0:
+            lab = labels[ys, xs]
+            occluded = st.occluded_border(m0, depth[ys, xs], (lab > 0) & (lab != label),
+                                          cfg.occluder_reach_px, cfg.occluder_step)[m0]
+        centre, centre_t, limited = st.object_centre(
+            pts[m0], rot, trans, table_h, cfg.centre_method, cfg.top_band,
+            cfg.far_edge_padding_px, pinhole.fy, cfg.support_margin, cfg.support_fraction,
+            occluded)
         world = centre_t if world_frame else None
 
         obj = ObjectFeatures(
             id=0, visibility=1.0, position=centre, pixel_count=n_px, surfaces=ordered,
             features=feature_vector(centre, ordered), position_world=world,
-            bbox=(x0, y0, bw, bh))
+            bbox=(x0, y0, bw, bh), occlusion_limited=limited)
         return obj, ys, xs, m0, remap[simg]

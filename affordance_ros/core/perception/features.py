@@ -72,6 +72,9 @@ class ObjectFeatures:
     features: np.ndarray  # (FEATURE_LENGTH,) float64
     position_world: np.ndarray | None = None  # (3,) centre in the world frame (pose given)
     bbox: tuple[int, int, int, int] = (0, 0, 0, 0)  # x, y, width, height [px]
+    # another object hides part of this one's top or decided its support: the centre may be
+    # off by more than a visible object's (perception only; not in the ROS message)
+    occlusion_limited: bool = False
 
 
 @dataclass

@@ -662,11 +662,33 @@ def surface_statistics(points: np.ndarray, normals: np.ndarray, pinhole: Pinhole
     return Surface(n, float(w), float(h), mu, sigma, centroid)
 
 
+def occluded_border(mask: np.ndarray, depth: np.ndarray, others: np.ndarray,
+                    reach_px: int = 2, min_step: float = 0.03) -> np.ndarray:
+    """Pixels of `mask` (an object's component) within `reach_px` of a pixel of `others`
+    (other objects' components) that is nearer to the camera by more than `min_step` [m]
+    than the object's pixels around it: where another object hides this one. The occluder is
+    a few pixels away, past the low-confidence and depth-jump pixels of the occlusion edge.
+    All arrays (H, W) on the same crop; depth unfiltered (NaN outside its valid pixels)."""
+    m = np.ascontiguousarray(mask, np.uint8)
+    k = np.ones((2 * reach_px + 1, 2 * reach_px + 1), np.uint8)
+    ring = (cv2.dilate(m, k) > 0) & ~mask.astype(bool) & others
+    if not ring.any():
+        return np.zeros(mask.shape, bool)
+    z_obj = np.where(mask, np.nan_to_num(depth, nan=0.0), 0.0).astype(np.float32)
+    farthest = cv2.dilate(z_obj, k)  # deepest object pixel around each ring pixel
+    with np.errstate(invalid="ignore"):
+        occ = ring & (depth < farthest - min_step)
+    if not occ.any():
+        return np.zeros(mask.shape, bool)
+    return (cv2.dilate(occ.view(np.uint8), k) > 0) & mask.astype(bool)
+
+
 def object_centre(points: np.ndarray, rotation: np.ndarray | None = None,
                   translation=None, table_height: float = 0.0, method: str = "top",
                   top_band: float = 0.02, far_padding_px: float = 0.0, focal: float = 0.0,
-                  support_margin: float = 0.04, support_fraction: float = 0.55
-                  ) -> tuple[np.ndarray, np.ndarray | None]:
+                  support_margin: float = 0.04, support_fraction: float = 0.55,
+                  occluded: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray | None, bool]:
     """Centre of an object from its visible points (N, 3), camera frame.
 
     "centroid": mean of the points (biased towards the camera: only the near side is seen).
@@ -678,19 +700,28 @@ def object_centre(points: np.ndarray, rotation: np.ndarray | None = None,
     top face is lost to low confidence and erosion; needs `focal` [px]). z = the middle
     between the highest point and the support: the table if the lowest point is within
     max(support_margin, support_fraction x the top's height) of it (spheres and lying
-    cylinders hide their lower part), else the lowest point (a lifted object). Returns
-    (centre in the camera frame, centre in the table frame or None)."""
+    cylinders hide their lower part), else the lowest point (a lifted object) -- unless
+    another object hides the object's lowest visible part (`occluded`: bool (N,) per point,
+    occluded_border): then the support is out of sight, not missing, and the object is taken
+    as resting. Returns (centre in the camera frame, centre in the table frame or None,
+    occlusion-limited: an occluder borders the object's top band or decided its support)."""
     p = np.asarray(points, np.float64).reshape(-1, 3)
     if method == "centroid" or rotation is None:
         c = p.mean(axis=0)
         if rotation is None:
-            return c, None
-        return c, np.asarray(rotation) @ c + np.asarray(translation, float)
+            return c, None, False
+        return c, np.asarray(rotation) @ c + np.asarray(translation, float), False
     r = np.asarray(rotation, float)
     t = np.asarray(translation, float)  # = the camera position in the table frame
     q = p @ r.T + t
     top, low = float(q[:, 2].max()), float(q[:, 2].min())
     resting = low - table_height <= max(support_margin, support_fraction * (top - table_height))
+    limited = False
+    if occluded is not None and occluded.any():
+        zo = q[np.asarray(occluded, bool), 2]
+        if not resting and float(zo.min()) <= low + top_band:
+            resting = limited = True
+        limited |= bool(float(zo.max()) >= top - top_band)
     bottom = table_height if resting else low
     xy = q[q[:, 2] >= top - top_band, :2].mean(axis=0)
     view = xy - t[:2]
@@ -703,4 +734,4 @@ def object_centre(points: np.ndarray, rotation: np.ndarray | None = None,
         rng = math.hypot(dist, height)
         xy = xy + (0.5 * far_padding_px * rng / (focal * height)) * view
     ct = np.array([xy[0], xy[1], 0.5 * (bottom + top)])
-    return r.T @ (ct - t), ct
+    return r.T @ (ct - t), ct, limited
