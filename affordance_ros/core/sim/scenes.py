@@ -94,7 +94,7 @@ def cluttered_scene(cell, rng: np.random.Generator, n_objects: int | None = None
     bodies, recs = placed
     cell.camera.rng = np.random.default_rng(rng.integers(0, 2**63))
     img = cell.render_camera(noise=noise, segmentation=True)
-    return _truth(img, bodies, recs, cell.client)
+    return scene_truth(img, bodies, recs, cell.client)
 
 
 def _place(cell, rng, n, size_range, min_gap, near_gap, near_probability, table_margin,
@@ -146,7 +146,10 @@ def _place(cell, rng, n, size_range, min_gap, near_gap, near_probability, table_
     return bodies, recs
 
 
-def _truth(img: RangeImage, bodies, recs, client) -> Scene:
+def scene_truth(img: RangeImage, bodies, recs, client) -> Scene:
+    """The Scene of a frame rendered with segmentation=True: `bodies` = the objects' PyBullet
+    ids, `recs` = their (shape, dimensions, position, orientation xyzw), `client` = the
+    physics client (for the gaps)."""
     seg_ids = img.segmentation
     # the ideal depth decides which pixels are valid (noise does not create returns)
     valid = np.isfinite(img.depth)
