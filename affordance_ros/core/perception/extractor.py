@@ -168,8 +168,10 @@ class RangeFeatureExtractor:
         left after erosion and pruning (slivers along depth edges, noise)."""
         cfg = self.config
         x0, y0, bw, bh = (int(v) for v in row[:4])
+        # the occluder ring lies within occluder_reach_px of the component (a different crop
+        # size changes OpenCV's float rounding of the filters, hence no larger pad than needed)
         pad = max(cfg.median_kernel_size // 2 + cfg.gaussian_kernel_size // 2 + cfg.normal_step,
-                  2 * cfg.occluder_reach_px)
+                  cfg.occluder_reach_px)
         hh, ww = depth.shape
         ys = slice(max(0, y0 - pad), min(hh, y0 + bh + pad))
         xs = slice(max(0, x0 - pad), min(ww, x0 + bw + pad))
