@@ -80,7 +80,8 @@ objects:
   mass_min: 0.05
   mass_max: 2.0
   lateral_friction: 0.9
-  rolling_friction: 0.0003         # lever [m] x table friction 0.3: a hard ball on a hard top
+  rolling_friction: 0.0003         # lever [m] x table friction 0.3: a hard box or can on a hard top
+  sphere_rolling_friction: 0.0006  # balls: rubber on wood (small ones stop in view, large ones roll off)
   spinning_friction: 0.001
   restitution: 1.0                 # x hand 0.5 = 0.5 (hits knock objects away), x table 0 = 0
   cylinder_lying_probability: 0.5

@@ -206,22 +206,21 @@ def test_the_wrist_skin_feels_a_wide_box_the_palm_cannot_reach(grasp, skin):
         assert not rec["tactile_contact"] and moved > 0.1
 
 
-@pytest.mark.parametrize("rolling_friction", [0.0003, 0.001])
-def test_a_pushed_ball_rolls_off_the_table_out_of_view(grasp, rolling_friction):
-    import dataclasses
-
-    from affordance_ros.core.cell.config import SimCellConfig
+@pytest.mark.parametrize("diameter", [0.12, 0.3])
+def test_a_pushed_ball_rolls_a_distance_set_by_its_size(grasp, diameter):
+    """Rolling friction (objects.sphere_rolling_friction) makes the grasp's push roll a ball a
+    distance that grows with its size: a small one stops on the table in view, a large one
+    rolls off out of view (the paper's "disappeared")."""
     from affordance_ros.core.phase2.exploration import run_phase2_trial
 
-    base = SimCellConfig()
-    sim = dataclasses.replace(base, objects=dataclasses.replace(
-        base.objects, rolling_friction=rolling_friction))
-    rec = run_phase2_trial(_trial("sphere", (0.3,), alpha=0.0), grasp, sim_config=sim)
+    rec = run_phase2_trial(_trial("sphere", (diameter,), alpha=0.0), grasp)
     assert rec["features_before"][1] == 1.0
-    if rolling_friction < 0.001:  # a hard ball on a hard top (the default): gone
+    if diameter > 0.2:
         assert rec["status_after"] == "fallen" and rec["features_after"][1] == 0.0
-    else:  # a lever 3x longer stops it on the table, still seen
+    else:
+        moved = np.linalg.norm(rec["object_displacement"][:2])
         assert rec["status_after"] == "on_table" and rec["features_after"][1] == 1.0
+        assert 0.1 < moved < 0.5, moved
 
 
 def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
@@ -231,7 +230,8 @@ def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
     the frames saw the object at rest, centres within the camera noise, and 35 % fewer
     physics steps. Seed 3's trial 3 is a ball the frames call still at 1-2 cm/s (centre
     moved < stable_tolerance in stable_interval): it rolls on and off the table, which
-    the rest protocol waits for."""
+    the rest protocol waits for; trial 7 is a ball the last frame catches on the table's
+    edge as it tips over."""
     from affordance_ros.core.phase2.effects import describe_effect
     from affordance_ros.core.phase2.exploration import (
         Phase2Config,
@@ -250,7 +250,9 @@ def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
         assert b["settled"]  # every object came to rest or left within max_observe_time
         same = describe_effect(a["effect"]) == describe_effect(b["effect"])
         agree += same
-        if a["status_after"] != "moving":
+        # at rest when observed: not rolling, nor a ball seen tipping over the table's edge
+        tipping = a["status_after"] == "fallen" and a["features_after"][1]
+        if a["status_after"] != "moving" and not tipping:
             assert same, (a["trial"], describe_effect(a["effect"]), describe_effect(b["effect"]))
             assert a["features_after"][1] == b["features_after"][1]
             if b["features_after"][1]:

@@ -646,7 +646,8 @@ class SimCell(PyBulletClientOwner):
                                       rgbaColor=obj._COLORS[shape], physicsClientId=c)
         body = p.createMultiBody(m, col, vis, pos, list(orn), physicsClientId=c)
         p.changeDynamics(body, -1, lateralFriction=cfg.lateral_friction,
-                         rollingFriction=cfg.rolling_friction,
+                         rollingFriction=(cfg.sphere_rolling_friction if shape == "sphere"
+                                          else cfg.rolling_friction),
                          spinningFriction=cfg.spinning_friction,
                          restitution=cfg.restitution, physicsClientId=c)
         self._objects[body] = _ObjectRecord(shape, dims, m)
