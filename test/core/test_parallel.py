@@ -100,3 +100,26 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"resumed past {len(kept)}" in done.stdout, done.stdout
     assert sorted(records(dataset)) == sorted(records(tmp_path / "reference.jsonl"))
+
+
+def test_a_phase2_batch_resumes_only_under_the_physics_that_wrote_it(tmp_path):
+    """The dataset's header holds the cell's physics and the motion settings: the same run
+    resumes (nothing left to do), a run with other physics is refused, naming the header."""
+    import dataclasses
+
+    from affordance_ros.core.cell.config import SimCellConfig
+    from affordance_ros.core.phase1.discovery import Primitive
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_batch
+
+    grasp = Primitive("open_off_on_reflex_towards_object", "open", "off", "on", True,
+                      "towards_object", (0.0, 0.02), (0.08, 0.16), 50, 50, "grasp",
+                      (0.12, 0.2), 0.17)
+    p2, path = Phase2Config(seed=5), tmp_path / "relations.jsonl"
+    assert run_phase2_batch(p2, grasp, path, limit=1).executed == 1
+    assert run_phase2_batch(p2, grasp, path, limit=1, sim_config=SimCellConfig()).executed == 0
+    base = SimCellConfig()
+    other = dataclasses.replace(base, objects=dataclasses.replace(
+        base.objects, sphere_rolling_friction=0.0003))
+    with pytest.raises(DatasetError, match="different settings.*config"):
+        run_phase2_batch(p2, grasp, path, limit=1, sim_config=other)
+    assert len(records(path, "affordance_ros/relation_instances")) == 1

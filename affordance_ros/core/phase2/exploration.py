@@ -16,6 +16,7 @@ the worker count or the order of trials.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable, Iterable
@@ -27,6 +28,7 @@ import numpy as np
 from affordance_ros.core.cell.config import SimCellConfig
 from affordance_ros.core.common.config import Settings, setting
 from affordance_ros.core.common.parallel import ordered_map
+from affordance_ros.core.motion import MotionConfig
 from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.trial import (
@@ -327,8 +329,12 @@ def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, worker
     """Run (or resume) Phase II in-process, appending relation instances to `dataset`;
     `workers` processes on `backend` local or ray (core.common.parallel, `address` a Ray
     cluster's). The records do not depend on the backend or the worker count."""
+    # The cell's physics and the motion settings shape every record too: a dataset written
+    # with others is not resumed (JSON round trip: the header is read back with lists).
+    cell = json.loads(json.dumps({"sim": asdict(sim_config or SimCellConfig()),
+                                  "motion": asdict(motion_config or MotionConfig())}))
     writer = RelationWriter(dataset, source="batch",
-                            config={"phase2": asdict(config), "behavior": grasp.name})
+                            config={"phase2": asdict(config), "behavior": grasp.name, **cell})
     trials = phase2_trials(config)
     if limit is not None:
         trials = trials[:limit]
