@@ -120,6 +120,6 @@ def test_a_phase2_batch_resumes_only_under_the_physics_that_wrote_it(tmp_path):
     base = SimCellConfig()
     other = dataclasses.replace(base, objects=dataclasses.replace(
         base.objects, sphere_rolling_friction=0.0003))
-    with pytest.raises(DatasetError, match="different settings.*config"):
+    with pytest.raises(DatasetError, match="different settings.*cell"):
         run_phase2_batch(p2, grasp, path, limit=1, sim_config=other)
     assert len(records(path, "affordance_ros/relation_instances")) == 1

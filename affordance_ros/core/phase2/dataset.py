@@ -45,10 +45,14 @@ __all__ = ["DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "RelationDataset
 STILL_DISTANCE = 0.02  # [m] an object the grasp moved less than this stood still
 
 
-def dataset_header(source: str = "", config: dict | None = None) -> dict:
-    return {"format": DATASET_FORMAT, "version": DATASET_VERSION,
-            "entity_length": ENTITY_LENGTH, "feature_names": entity_feature_names(),
-            "source": source, "config": dict(config or {})}
+def dataset_header(source: str = "", config: dict | None = None,
+                   cell: dict | None = None) -> dict:
+    header = {"format": DATASET_FORMAT, "version": DATASET_VERSION,
+              "entity_length": ENTITY_LENGTH, "feature_names": entity_feature_names(),
+              "source": source, "config": dict(config or {})}
+    if cell is not None:
+        header["cell"] = dict(cell)
+    return header
 
 
 @dataclass
@@ -87,14 +91,17 @@ class RelationRecord:
 class RelationWriter(JsonlWriter):
     """Append relation instances to `path` (core.recording.jsonl's append-only store): a new
     file gets the header; an existing one is resumed (its header's format, version and layout
-    must match, and `config` too when given; a torn last line is truncated first). Every line
-    is flushed and fsynced before append() returns, so a crash loses at most the instance
-    being written. Each record is validated before it is written."""
+    must match, and `config` and `cell` too when given; a torn last line is truncated
+    first). `cell`: the simulated cell's physics and motion settings, which the batch knows
+    and a graph node continuing the batch's dataset does not. Every line is flushed and
+    fsynced before append() returns, so a crash loses at most the instance being written.
+    Each record is validated before it is written."""
 
-    def __init__(self, path: str | Path, source: str = "", config: dict | None = None):
+    def __init__(self, path: str | Path, source: str = "", config: dict | None = None,
+                 cell: dict | None = None):
         keys = ("format", "version", "entity_length", "feature_names")
-        super().__init__(path, dataset_header(source, config),
-                         match_keys=keys + (("config",) if config is not None else ()))
+        keys += tuple(k for k, v in (("config", config), ("cell", cell)) if v is not None)
+        super().__init__(path, dataset_header(source, config, cell), match_keys=keys)
         self.completed_trials: set[int] = {
             int(r["trial"]) for r in self.existing
             if isinstance(r, dict) and isinstance(r.get("trial"), int)}

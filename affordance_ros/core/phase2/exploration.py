@@ -330,11 +330,12 @@ def run_phase2_batch(config: Phase2Config, grasp, dataset: str | Path, *, worker
     `workers` processes on `backend` local or ray (core.common.parallel, `address` a Ray
     cluster's). The records do not depend on the backend or the worker count."""
     # The cell's physics and the motion settings shape every record too: a dataset written
-    # with others is not resumed (JSON round trip: the header is read back with lists).
+    # under others is not resumed (JSON round trip: the header is read back with lists).
     cell = json.loads(json.dumps({"sim": asdict(sim_config or SimCellConfig()),
                                   "motion": asdict(motion_config or MotionConfig())}))
     writer = RelationWriter(dataset, source="batch",
-                            config={"phase2": asdict(config), "behavior": grasp.name, **cell})
+                            config={"phase2": asdict(config), "behavior": grasp.name},
+                            cell=cell)
     trials = phase2_trials(config)
     if limit is not None:
         trials = trials[:limit]
