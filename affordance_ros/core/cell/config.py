@@ -147,10 +147,9 @@ class ObjectConfig:
     # Bullet's rolling friction is a lever arm [m], combined as this x the table's lateral
     # friction (0.3): 0.09 mm, a hard box or can on a hard top.
     rolling_friction: float = 0.0003
-    # Spheres (rubber balls on wood): 0.18 mm, c = 0.001-0.0045 for 40-8 cm balls. A ball
-    # the grasp pushes then rolls a distance that grows with its size: under ~20 cm it stops
-    # on the table 15-45 cm away, larger ones roll off (the paper's "disappeared" large
-    # spheres). At 0.0003 every ball over 12 cm rolled off; at 0.0015 none did.
+    # Spheres (rubber balls on wood): 0.18 mm, c = 0.001-0.0045 for 40-8 cm balls. A pushed
+    # ball rolls a distance that grows with its size: under ~20 cm it stops on the table in
+    # view, larger ones roll off (docs/design-notes.md, "Ball rolling").
     sphere_rolling_friction: float = 0.0006
     spinning_friction: float = 0.001
     # Pair restitution = product: 0.5 with the hand (a rubber palm hitting a wooden box, so a
