@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import faulthandler
 import math
 import signal
 import threading
@@ -324,6 +325,10 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     `spin(node)` defaults to rclpy.spin; a node that owns resources releases them in close()."""
     quiet_sigint = _QuietSigint()
     quiet_sigint.install()  # before rclpy.init, which chains its handler to this one
+    # `kill -USR1 <pid>` prints every thread's Python stack: what a node that does not stop
+    # is waiting on (NodeProcess.stop asks for it before it kills a node).
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     code = 0

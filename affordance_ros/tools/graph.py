@@ -139,6 +139,9 @@ class NodeProcess:
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
+            self.proc.send_signal(signal.SIGUSR1)  # run_node's faulthandler: thread stacks
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.proc.wait(timeout=2.0)
             os.killpg(self.proc.pid, signal.SIGKILL)
             self.proc.wait(timeout=5)
             killed = True
