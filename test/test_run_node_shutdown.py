@@ -67,3 +67,56 @@ def test_sigint_inside_a_destructor_exits_without_a_traceback(tmp_path):
     text = log.read_text()
     assert rc == 0, text
     assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+
+
+def _spin_in_thread(node, context):
+    """rclpy.spin's loop on a private executor in a thread; returns (thread, executor)."""
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin():
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    return thread, executor
+
+
+@pytest.mark.parametrize("with_wake", [False, True], ids=["rclpy alone", "run_node's wake"])
+def test_a_signal_seen_before_the_context_is_down_still_ends_spin(with_wake):
+    """rclpy's signal handling wakes the wait set (its signal guard condition) and shuts the
+    context down from another thread without the on_shutdown callbacks. When the executor
+    wakes first it finds the context up and waits again, with no timeout: rclpy alone then
+    spins forever on an idle graph (the control case); run_node's handler wakes it once the
+    context is down."""
+    from affordance_ros.nodes.common import _QuietSigint, _shutdown_wake
+
+    context = rclpy.Context()
+    context.init(args=[])
+    node = rclpy.create_node("wake_probe", context=context)
+    thread, executor = _spin_in_thread(node, context)
+    try:
+        time.sleep(0.3)  # waiting in the middleware now
+        executor._sigint_gc.trigger()  # what rclpy's signal thread does first
+        time.sleep(0.3)  # the executor woke, found the context up and waits again
+        assert thread.is_alive()
+        handler = _QuietSigint(context=context)
+        if with_wake:
+            handler.wake = _shutdown_wake(node)
+        handler(signal.SIGINT, None)  # the Python handler rclpy chains to
+        context.handle.shutdown()  # then the context goes down, with no callbacks
+        thread.join(timeout=3.0)
+        assert thread.is_alive() is not with_wake
+    finally:
+        if context.ok():
+            context.shutdown()
+        executor.wake()  # the control case's executor ends now
+        thread.join(timeout=3.0)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        context.destroy()

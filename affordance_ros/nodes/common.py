@@ -277,11 +277,12 @@ def reject_unknown_parameters(node) -> None:
         raise SetupError(f"unknown parameters {unknown}")
 
 
-def _shut_down_within(seconds: float) -> bool:
-    """True once the default context is shut down (rclpy's signal handler does it from its
-    own thread, so a moment after the signal), False if it is still up after `seconds`."""
+def _shut_down_within(seconds: float, context=None) -> bool:
+    """True once the context (default: rclpy's) is shut down (rclpy's signal handler does it
+    from its own thread, so a moment after the signal), False if it is still up after
+    `seconds`."""
     end = time.monotonic() + seconds
-    while rclpy.ok():
+    while rclpy.ok(context=context):
         if time.monotonic() > end:
             return False
         time.sleep(0.01)
@@ -289,34 +290,67 @@ def _shut_down_within(seconds: float) -> bool:
 
 
 class _QuietSigint:
-    """A Python-level SIGINT handler that does not raise on the first signal.
+    """A Python-level SIGINT / SIGTERM handler that does not raise on the first signal, and
+    makes sure the executor sees the shutdown.
 
     rclpy's C handler shuts the context down and then calls the Python handler that was in
     place at rclpy.init. With Python's default one a KeyboardInterrupt is raised wherever the
     main thread happens to be, e.g. inside rclpy's Future.__del__ ("Exception ignored in ...",
     a traceback on stderr, seen from motion_controller at a graph test's teardown). The
-    context shutdown alone ends spin (ExternalShutdownException); a second Ctrl-C still
-    raises KeyboardInterrupt, for a node stuck outside the executor."""
+    context shutdown alone ends spin (ExternalShutdownException); a second signal still
+    raises KeyboardInterrupt, for a node stuck outside the executor.
 
-    def __init__(self) -> None:
+    The shutdown alone is not always seen, though: rclpy wakes the executor's wait set with
+    its signal guard condition and shuts the context down from another thread, without the
+    context's on_shutdown callbacks (no Executor.wake). An executor that wakes, finds the
+    context still up and waits again then sleeps until the next message, which after a
+    graph stops is never (rclpy.spin waits without a timeout). So the first signal also starts
+    a thread that triggers `wake` once the context is down."""
+
+    SIGNALS = ("SIGINT", "SIGTERM")
+
+    def __init__(self, context=None) -> None:
         self.count = 0
-        self.previous = None
+        self.previous: dict[int, object] = {}
+        self.wake: Callable[[], None] | None = None
+        self.context = context  # None: rclpy's default context
 
     def __call__(self, signum, frame) -> None:
         self.count += 1
         if self.count > 1:
             raise KeyboardInterrupt
+        if self.wake is not None:
+            threading.Thread(target=self._wake_after_shutdown, args=(self.wake,),
+                             name="wake-after-shutdown", daemon=True).start()
+
+    def _wake_after_shutdown(self, wake: Callable[[], None]) -> None:
+        if _shut_down_within(5.0, self.context):
+            try:
+                wake()
+            except Exception:  # noqa: BLE001 - the node may be gone already: nothing to wake
+                pass
 
     def install(self) -> bool:
         if threading.current_thread() is not threading.main_thread():
             return False  # signal.signal only works on the main thread
-        self.previous = signal.signal(signal.SIGINT, self)
+        for name in self.SIGNALS:
+            signum = getattr(signal, name)
+            self.previous[signum] = signal.signal(signum, self)
         return True
 
     def restore(self) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
-            self.previous = None
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        self.previous = {}
+
+
+def _shutdown_wake(node) -> Callable[[], None]:
+    """A guard condition in the node's wait set whose trigger wakes whichever executor spins
+    it; in a reentrant group so that a busy callback group never keeps it out of the wait."""
+    from rclpy.callback_groups import ReentrantCallbackGroup
+
+    guard = node.create_guard_condition(lambda: None, callback_group=ReentrantCallbackGroup())
+    return guard.trigger
 
 
 def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
@@ -324,7 +358,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
 
     `spin(node)` defaults to rclpy.spin; a node that owns resources releases them in close()."""
     quiet_sigint = _QuietSigint()
-    quiet_sigint.install()  # before rclpy.init, which chains its handler to this one
+    quiet_sigint.install()  # before rclpy.init, which chains its handlers to this one
     # `kill -USR1 <pid>` prints every thread's Python stack: what a node that does not stop
     # is waiting on (NodeProcess.stop asks for it before it kills a node).
     if hasattr(signal, "SIGUSR1"):
@@ -335,6 +369,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
     try:
         node = node_factory()
         reject_unknown_parameters(node)
+        quiet_sigint.wake = _shutdown_wake(node)
         spin(node)
     except SetupError:  # logged where it was raised: exit 1 without a traceback
         code = 1
@@ -354,6 +389,7 @@ def run_node(node_factory, args=None, spin=rclpy.spin) -> int:
             if hasattr(node, "close"):
                 node.close()
             node.destroy_node()
+        quiet_sigint.wake = None
         rclpy.try_shutdown()
         quiet_sigint.restore()
     return code
