@@ -159,7 +159,8 @@ def test_loads_model_file_and_survives_a_corrupt_one(launch, probe, dataset, tmp
     broken.stop()
 
     node = launch("affordance_learner", parameters={"model_path": str(good)})
-    probe.wait_until(lambda: "loaded" in node.output(), 10.0, "model loaded")
+    # a node start (it imports scikit-learn) on a busy machine
+    probe.wait_until(lambda: "loaded" in node.output(), 30.0, "model loaded")
     res = probe.call(client, request(features=ds.features_before[5], parameters=ds.alpha[5]),
                      timeout=15.0, attempts=3)
     assert res.success
