@@ -324,11 +324,11 @@ class _QuietSigint:
                              name="wake-after-shutdown", daemon=True).start()
 
     def _wake_after_shutdown(self, wake: Callable[[], None]) -> None:
-        if _shut_down_within(5.0, self.context):
-            try:
+        try:
+            if _shut_down_within(5.0, self.context):
                 wake()
-            except Exception:  # noqa: BLE001 - the node may be gone already: nothing to wake
-                pass
+        except Exception:  # noqa: BLE001 - context or node destroyed already: nothing to wake
+            pass
 
     def install(self) -> bool:
         if threading.current_thread() is not threading.main_thread():
