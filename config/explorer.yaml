@@ -4,7 +4,7 @@
 # affordance_ros.tools.phase1_batch) reads the same section, so both run the same trials.
 explorer:
   ros__parameters:
-    run: phase1                  # phase1 | phase2 | check, comma-separated; all | idle
+    run: phase1                  # phase1 | phase2 | check | scene, comma-separated; all | idle
     operator_mode: false         # true on hardware: no sim services, an operator places objects
                                  # and calls ~/object_placed before every trial
     exit_when_done: true
@@ -50,6 +50,18 @@ explorer:
     check:                       # live /predict_effect checks on new objects (run: check / all)
       count: 20
       seed: 1000
+    scene:                       # scene mode (run: scene / all): objects at once, predicted, grasped in turn
+      scenes: 1
+      objects: 4                 # per scene, placed without overlap
+      seed: 3000
+      size_min: 0.08             # [m] every dimension uniform in [size_min, size_max]
+      size_max: 0.14
+      alpha_max: 0.25            # [rad] each object's approach direction ~ U[-alpha_max, alpha_max]
+      area_centre: [0.56, -0.13] # [m] x, y of the area the objects stand in (all of it reachable)
+      area: [0.28, 0.62]         # [m] its x, y extent
+      min_gap: 0.04              # [m] between two objects' footprint circles
+      track_distance: 0.10       # [m] re-perceiving: a detection this close to an object's last centre is it
+      max_displacement: 0.5      # [m] f_after: how far the grasped object may have gone and still be seen
     categorize_service: /affordance_learner/categorize_effect
     learner_train_service: /affordance_learner/train
     trial_object:                # the small object of Phase I

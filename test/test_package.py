@@ -81,7 +81,7 @@ def test_explorer_yaml_is_explorer_config_and_rejects_unknown_keys():
         config_from_dict(ExplorerConfig, {"check": {"cuont": 3}})
     with pytest.raises(ValueError, match="unknown run stage"):
         ExplorerConfig(run="phase3")
-    assert ExplorerConfig(run="all").stages == ["phase1", "phase2", "check"]
+    assert ExplorerConfig(run="all").stages == ["phase1", "phase2", "check", "scene"]
     assert ExplorerConfig(run="idle").stages == []
 
 

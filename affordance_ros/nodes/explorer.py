@@ -18,6 +18,18 @@ features stop changing, and publishes the relation instance on /relation_instanc
 appends it to <output_dir>/relations.jsonl). At the end it asks affordance_learner to learn
 (~/train).
 
+Checks (`run: check`): new single objects at the spot, /predict_effect before the grasp, the
+learner's ~/categorize_effect of what the grasp did after it (<output_dir>/checks.jsonl).
+
+Scene (`run: scene`, core.phase2.scene): `scene.objects` objects at once (sim: ~/reset, then
+one ~/spawn_object per object without clearing; operator mode: it logs what to place where
+and waits for ~/object_placed), one perception, /predict_effect for every detected object,
+then the grasp on each, nearest the robot base first, perceiving again before every grasp;
+after each grasp the object leaves the scene (sim: ~/reset and the others spawned again where
+they stand; operator mode: the operator takes it away and calls ~/object_placed). Per object
+one record in <output_dir>/scenes.jsonl (predicted vs observed category); per scene the range
+image (scene_NNN_depth.npy) and the figure with the predictions drawn on it (scene_NNN.png).
+
 Every finished trial is appended to the output files: restarting the explorer with the same
 settings continues after the last finished trial.
 """
@@ -38,6 +50,7 @@ from rclpy.action import ActionClient
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
+from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 
 from affordance_interfaces.action import ExecuteBehavior
@@ -65,8 +78,15 @@ from affordance_ros.core.phase2.exploration import (
     phase2_trials,
     select_primitive,
 )
+from affordance_ros.core.phase2.scene import (
+    SCENES_FORMAT,
+    match_summary,
+    run_scene,
+    scene_layout,
+)
 from affordance_ros.core.phase2.trial import Frame, Outcome, SeenObject, TrialError, phase2_trial
 from affordance_ros.core.recording.jsonl import DatasetError, JsonlWriter
+from affordance_ros.core.report.scene_figure import draw_scene_predictions, scene_label
 from affordance_ros.nodes.common import (
     ACK_TIMEOUT,
     declare_config,
@@ -78,7 +98,13 @@ from affordance_ros.nodes.common import (
     stream_qos,
     wait_for_acks,
 )
-from affordance_ros.nodes.conversions import primitive_from_msg, primitives_from_array
+from affordance_ros.nodes.conversions import (
+    ConversionError,
+    camera_info_intrinsics,
+    image_to_array,
+    primitive_from_msg,
+    primitives_from_array,
+)
 
 TRIALS_FORMAT = "affordance_ros/explorer_phase1_trials"
 
@@ -144,6 +170,14 @@ class Explorer(Node):
                                      stream_qos(2))
         self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
                                  self.on_primitives, latched_qos())
+        # the scene's range image for its figure: the depth frames and intrinsics by stamp
+        self.depth_msgs: dict[int, Image] = {}
+        self.info_msgs: dict[int, CameraInfo] = {}
+        if "scene" in self.stages:
+            self.create_subscription(Image, "/camera/depth/image",
+                                     lambda m: self._keep(self.depth_msgs, m), stream_qos(5))
+            self.create_subscription(CameraInfo, "/camera/camera_info",
+                                     lambda m: self._keep(self.info_msgs, m), stream_qos(5))
         self._placed = False
         self.create_service(Trigger, "~/object_placed", self.on_object_placed)
         self.done = False
@@ -204,6 +238,13 @@ class Explorer(Node):
     def on_primitives(self, msg: BehaviorPrimitiveArray) -> None:
         self.primitives = primitives_from_array(msg, self.get_logger().error)
 
+    @staticmethod
+    def _keep(store: dict, msg) -> None:
+        st = msg.header.stamp
+        store[st.sec * 1_000_000_000 + st.nanosec] = msg
+        while len(store) > 10:
+            del store[min(store)]
+
     def on_object_placed(self, request, response):
         self._placed = True
         response.success, response.message = True, "continuing"
@@ -226,6 +267,8 @@ class Explorer(Node):
                 await self.run_phase2()
             if "check" in stages and self.check_count > 0:
                 await self.run_checks()
+            if "scene" in stages and self.config.scene.scenes > 0:
+                await self.run_scenes()
             self.write_status(True, "")
         except ExplorerError as exc:
             self.get_logger().error(f"exploration stopped: {exc}")
@@ -250,17 +293,20 @@ class Explorer(Node):
         except OSError as exc:
             self.get_logger().error(f"cannot write the explorer status: {exc}")
 
+    async def wait_for_operator(self, what: str) -> None:
+        """Operator mode: log what to do and wait until ~/object_placed is called."""
+        self._placed = False
+        self.get_logger().info(f"operator: {what} and call "
+                               f"{self.get_fully_qualified_name()}/object_placed")
+        while not self._placed:
+            await self.sleep(0.1)
+
     async def place_object(self, spec, shape=None, dimensions=None, orientation=None,
                            mass=None):
         """Sim: reset the cell and spawn the object (returns its ground truth ObjectState);
         operator mode: wait for ~/object_placed (returns None)."""
         if self.operator_mode:
-            self._placed = False
-            self.get_logger().info(
-                f"operator: place the object at {self.object_spot} and call "
-                f"{self.get_fully_qualified_name()}/object_placed")
-            while not self._placed:
-                await self.sleep(0.1)
+            await self.wait_for_operator(f"place the object at {self.object_spot}")
             return
         res = await self.call(self.reset_client, Trigger.Request(), "reset the cell",
                               attempts=3)
@@ -454,6 +500,103 @@ class Explorer(Node):
         self.get_logger().info(f"predict_effect checks: {matches}/{len(trials)} predictions "
                                f"matched the executed grasp")
 
+    async def run_scenes(self) -> None:
+        """Scene mode (core.phase2.scene): `scene.scenes` scenes of `scene.objects` objects;
+        per object one record in scenes.jsonl, per scene its range image and figure.
+        Restarting with the same settings skips the scenes whose records are complete."""
+        cfg = self.config.scene
+        grasp = await self.grasp_primitive()
+        header = {"format": SCENES_FORMAT, "version": 1, "behavior": grasp.name,
+                  "scene": json.loads(json.dumps(asdict(cfg))),
+                  "operator_mode": self.operator_mode}
+        try:
+            log = JsonlWriter(self.output_dir / "scenes.jsonl", header,
+                              match_keys=("format", "version", "scene"))
+        except (DatasetError, OSError) as exc:
+            raise ExplorerError(str(exc)) from exc
+        rows: dict[int, set] = {}
+        for r in log.existing:
+            rows.setdefault(r["scene"], set()).add(r["object"])
+        done = {s for s, objs in rows.items()
+                if objs and len(objs) == next(r["detected"] for r in log.existing
+                                              if r["scene"] == s)}
+        all_records = []
+        try:
+            for index in range(cfg.scenes):
+                if index in done:
+                    continue
+                try:
+                    specs = scene_layout(cfg, index)
+                except ValueError as exc:
+                    raise ExplorerError(str(exc)) from exc
+                records = await self.run_one_scene(index, specs, grasp, log)
+                all_records += records
+        finally:
+            log.close()
+        s = match_summary(all_records)
+        self.get_logger().info(
+            f"scenes: {s['grasped']}/{s['objects']} detected objects grasped, "
+            f"{s['matched']}/{s['categorised']} categorised outcomes matched the prediction")
+
+    async def run_one_scene(self, index: int, specs, grasp, log) -> list[dict]:
+        cfg = self.config.scene
+        figure = self.output_dir / f"scene_{index:03d}.png"
+        title = f"scene {index}: predicted -> observed ({grasp.name})"
+        image = {}
+
+        async def predict(f0, alpha):
+            res = await self.call(self.predict_client, PredictEffect.Request(
+                behavior=grasp.name, parameters=[float(alpha)],
+                features=[float(v) for v in f0]), "predict_effect", attempts=3)
+            if not res.success:
+                raise ExplorerError(f"/predict_effect failed: {res.message}")
+            return {"id": int(res.category_id), "label": res.category_label,
+                    "probabilities": [round(float(v), 4) for v in res.probabilities]}
+
+        async def categorize(effect):
+            res = await self.call(self.categorize_client, CategorizeEffect.Request(
+                behavior=grasp.name, effect=[float(v) for v in effect]), "categorize effect",
+                attempts=3)
+            return {"id": int(res.category_id), "label": res.category_label,
+                    "message": res.message}
+
+        def draw(records):
+            if "depth" in image:
+                try:
+                    draw_scene_predictions(image["depth"], records, figure, title=title)
+                except OSError as exc:
+                    self.get_logger().error(f"scene figure: {exc}")
+
+        def on_predicted(records, img):
+            if img is not None:
+                image["depth"] = img[0]
+                np.save(self.output_dir / f"scene_{index:03d}_depth.npy", img[0],
+                        allow_pickle=False)
+            draw(records)
+            self.get_logger().info(
+                f"[scene {index}] {len(records)} object(s) detected, predicted: "
+                + "; ".join(scene_label(r)[0] for r in records))
+
+        def on_record(rec):
+            rec["figure"] = figure.name
+            log.append(rec)
+            if rec.get("grasped"):
+                self.get_logger().info(
+                    f"[scene {index}, grasp {rec['step'] + 1}] object {rec['object']}: "
+                    f"predicted '{rec['predicted']['label']}', observed "
+                    f"'{rec['observed']['label'] or rec['observed']['message']}' -> "
+                    f"{'MATCH' if rec['match'] else 'MISMATCH'}")
+            else:
+                self.get_logger().warning(f"[scene {index}] object {rec['object']}: "
+                                          f"{rec.get('skipped', 'not grasped')}")
+
+        self.get_logger().info(f"[scene {index}] placing {len(specs)} objects")
+        records = await run_scene(
+            GraphSceneCell(self, 400000 + 100 * index), index, specs, grasp, self.phase2, cfg,
+            predict, categorize, on_record=on_record, on_predicted=on_predicted)
+        draw(records)
+        return records
+
     async def run_phase2(self) -> None:
         cfg = self.phase2
         grasp = await self.grasp_primitive()
@@ -556,6 +699,132 @@ class GraphTrialCell:
         p, q = o.pose.position, o.pose.orientation
         return {"position": [p.x, p.y, p.z], "orientation": [q.x, q.y, q.z, q.w],
                 "status": o.status}
+
+
+class GraphSceneCell(GraphTrialCell):
+    """core.phase2.scene's SceneCell on the node graph: the trial cell's perception and
+    behaviours, several objects at once (sim: ~/reset, ~/spawn_object without clearing;
+    operator mode: an operator), the range image of the last recorded frame."""
+
+    def __init__(self, explorer: Explorer, execution_base: int):
+        super().__init__(explorer, execution_base)
+        self.last_msg: ObjectArray | None = None
+
+    async def perceive(self, settle: float, record: bool) -> Frame:
+        msg = await self.node.frame_after(settle)
+        if record:
+            self.last_msg = msg
+        return Frame(self.node.seen_objects(msg), self.node.convolved_touch)
+
+    async def grasp(self, trial, behavior, target, half_extent: float) -> Outcome:
+        """The trial cell's grasp, a new execution id each; a grasp the motion_controller
+        could not execute (e.g. not plannable at this object) raises TrialError."""
+        self.execution_id += 1
+        goal = ExecuteBehavior.Goal(behavior=behavior.name, parameters=[trial.alpha],
+                                    execution_id=self.execution_id, use_target=True,
+                                    target_half_extent=float(half_extent))
+        goal.target.x, goal.target.y = float(target[0]), float(target[1])
+        goal.target.z = float(target[2]) if len(target) > 2 else 0.0
+        result = await self.node.execute(goal)
+        if not result.success:
+            raise TrialError(result.summary)
+        return Outcome(result.summary, self.node.convolved_touch)
+
+    async def spawn(self, shape, dimensions, position, orientation, rest_on_table: bool):
+        node = self.node
+        req = SpawnObject.Request(shape=shape, dimensions=[float(v) for v in dimensions],
+                                  use_pose=True, rest_on_table=rest_on_table,
+                                  clear_existing=False)
+        pp = req.pose.position
+        pp.x, pp.y = float(position[0]), float(position[1])
+        pp.z = float(position[2]) if len(position) > 2 else 0.0
+        o = req.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in orientation)
+        # not idempotent (a repeated call would add a second object): asked once
+        res = await node.call(node.spawn_client, req, f"spawn a scene {shape}")
+        if not res.success:
+            raise ExplorerError(f"spawning a scene object failed: {res.message}")
+        return res.object
+
+    async def reset(self) -> None:
+        node = self.node
+        res = await node.call(node.reset_client, Trigger.Request(), "reset the cell",
+                              attempts=3)
+        if not res.success:
+            raise ExplorerError(f"cell reset failed: {res.message}")
+
+    async def place_scene(self, specs) -> list[dict] | None:
+        node = self.node
+        if node.operator_mode:
+            what = "; ".join(f"{s.shape} {np.round(s.dimensions, 2).tolist()} m at "
+                             f"({s.position[0]:.2f}, {s.position[1]:.2f})" for s in specs)
+            await node.wait_for_operator(f"place the scene's objects: {what}")
+            return None
+        await self.reset()
+        for s in specs:
+            await self.spawn(s.shape, s.dimensions, s.position, s.orientation, True)
+        await node.sleep(node.settle_time)
+        return await self.scene_truth()
+
+    async def remove(self, target: dict | None, centre) -> None:
+        node = self.node
+        if node.operator_mode:
+            await node.wait_for_operator(f"take away the object grasped at ({centre[0]:.2f}, "
+                                         f"{centre[1]:.2f})")
+            return
+        truth = await self.scene_truth()
+        if target is None or truth is None:
+            return
+        # no sim service removes one object: clear the cell and spawn the others again
+        # where they stand (objects fallen off the table stay away)
+        await self.reset()
+        for t in truth:
+            if t["id"] == target["id"] or t["status"] == "fallen":
+                continue
+            await self.spawn(t["shape"], t["dimensions"], t["position"], t["orientation"],
+                             False)
+        await node.sleep(node.settle_time)
+
+    async def scene_truth(self) -> list[dict] | None:
+        node = self.node
+        if node.operator_mode or not node.truth_client.service_is_ready():
+            return None
+        res = await node.call(node.truth_client, GetObjectGroundTruth.Request(),
+                              "object ground truth", attempts=3)
+        if not res.success:
+            return None
+        out = []
+        for o in res.objects:
+            p, q = o.pose.position, o.pose.orientation
+            out.append({"id": int(o.id), "shape": o.shape, "dimensions": list(o.dimensions),
+                        "position": [p.x, p.y, p.z], "orientation": [q.x, q.y, q.z, q.w],
+                        "status": o.status})
+        return out
+
+    async def scene_image(self):
+        """The depth frame of the last recorded /perception/objects (same stamp) and each
+        object's centre projected with that frame's camera_info."""
+        msg = self.last_msg
+        if msg is None:
+            return None
+        st = msg.header.stamp
+        key = st.sec * 1_000_000_000 + st.nanosec
+        depth, info = self.node.depth_msgs.get(key), self.node.info_msgs.get(key)
+        if depth is None or info is None:
+            self.node.get_logger().warning("scene figure: no depth image with the stamp of "
+                                           "the scene's perception")
+            return None
+        try:
+            fx, fy, cx, cy, _, _ = camera_info_intrinsics(info)
+            image = image_to_array(depth)
+        except ConversionError as exc:
+            self.node.get_logger().warning(f"scene figure: {exc}")
+            return None
+        pixels = []
+        for o in msg.objects:
+            x, y, z = o.position.x, o.position.y, o.position.z
+            pixels.append((fx * x / z + cx, fy * y / z + cy) if z > 0 else None)
+        return image, pixels
 
 
 def main(args=None) -> int:

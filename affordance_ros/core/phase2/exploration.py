@@ -31,6 +31,7 @@ from affordance_ros.core.common.parallel import ordered_map
 from affordance_ros.core.motion import MotionConfig
 from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
+from affordance_ros.core.phase2.scene import SceneConfig
 from affordance_ros.core.phase2.trial import (
     OBSERVE_AT,
     OBSERVE_UNTIL,
@@ -43,7 +44,7 @@ from affordance_ros.core.sim import objects as obj
 
 SHAPE_ORDER = ("box", "cylinder", "sphere")
 GRASP_SIGNATURE = "open off->on reflex towards_object"
-EXPLORER_STAGES = ("phase1", "phase2", "check")
+EXPLORER_STAGES = ("phase1", "phase2", "check", "scene")
 PRESETS = {  # boxes, cylinders, spheres
     "quick": (150, 30, 30),
     "default": (600, 120, 120),
@@ -171,8 +172,8 @@ class ExplorerConfig(Settings):
     phases' experiments, and where in the graph the services it calls live."""
 
     # --- what runs
-    run: str = setting("phase1", "stages to run: phase1 | phase2 | check, comma-separated; "
-                       "all | idle (serve nothing, wait)")
+    run: str = setting("phase1", "stages to run: phase1 | phase2 | check | scene, "
+                       "comma-separated; all | idle (serve nothing, wait)")
     operator_mode: bool = setting(False, "hardware: no sim services, an operator places every "
                                   "object and calls ~/object_placed before each trial")
     exit_when_done: bool = setting(True, "shut the node down when the run is done")
@@ -185,6 +186,7 @@ class ExplorerConfig(Settings):
     phase1: Phase1Config = field(default_factory=Phase1Config)
     phase2: Phase2Config = field(default_factory=Phase2Config)
     check: CheckConfig = field(default_factory=CheckConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
     trial_object: TrialObjectConfig = field(default_factory=TrialObjectConfig)
     object_spot: tuple[float, float] = setting((0.65, 0.0), "[m] x, y of the fixed reachable "
                                                "trial spot (robot base frame)")

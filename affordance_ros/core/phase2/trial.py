@@ -151,30 +151,37 @@ def observes_rest(cell: TrialCell, config) -> bool:
     return config.observe_until == "rest" and hasattr(cell, "until_rest")
 
 
-async def observe_stable(cell: TrialCell, config, first_settle: float):
+async def observe_stable(cell: TrialCell, config, first_settle: float,
+                         select: Callable[[Sequence[SeenObject]], SeenObject | None] | None
+                         = None):
     """f_after's object: perceive until two frames `stable_interval` apart agree (the object
     is seen in both or in neither, its centre moved less than `stable_tolerance`) or
     `max_observe_time` passed; then one recorded frame. With `observe_until` rest on a cell
-    that detects rest, that frame is taken once the objects are at rest instead.
+    that detects rest, that frame is taken once the objects are at rest instead. `select`
+    picks the object out of a frame's objects (default: the one nearest the object spot).
     Returns (object or None, waited [s] after first_settle, settled)."""
-    spot = cell.object_spot
+    if select is None:
+        spot = cell.object_spot
+
+        def select(objects):
+            return select_object(objects, spot)
     if observes_rest(cell, config):
         waited, settled = await cell.until_rest(first_settle, first_settle +
                                                 config.max_observe_time, config.rest_time)
-        final = select_object((await cell.perceive(0.0, record=True)).objects, spot)
+        final = select((await cell.perceive(0.0, record=True)).objects)
         return final, max(waited - first_settle, 0.0), settled
-    prev = object_feature_vector(select_object(
-        (await cell.perceive(first_settle, record=False)).objects, spot))
+    prev = object_feature_vector(select((await cell.perceive(first_settle,
+                                                             record=False)).objects))
     waited = 0.0
     while True:
         frame = await cell.perceive(config.stable_interval, record=False)
         waited += config.stable_interval
-        cur = object_feature_vector(select_object(frame.objects, spot))
+        cur = object_feature_vector(select(frame.objects))
         if object_moved(cur, prev) < config.stable_tolerance or \
                 waited >= config.max_observe_time:
             break
         prev = cur
-    final = select_object((await cell.perceive(0.0, record=True)).objects, spot)
+    final = select((await cell.perceive(0.0, record=True)).objects)
     return final, waited, waited < config.max_observe_time
 
 

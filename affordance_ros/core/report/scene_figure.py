@@ -96,3 +96,80 @@ def demo_scene_figure(path: str | Path, *, seed: int = 0, objects=DEMO_OBJECTS,
                               orientation=matrix_to_quaternion(rot_z(yaw)))
         cell.step(120)  # let them settle
         return render_scene_figure(cell, path)
+
+
+# --- the scene mode's figure (paper Figure 7): predictions drawn on the range image ----------
+
+MATCH_BGR, MISMATCH_BGR, PENDING_BGR = (80, 200, 60), (60, 60, 230), (255, 255, 255)
+
+
+def scene_label(record: dict) -> tuple[str, tuple[int, int, int]]:
+    """The text and colour (BGR) of one scene record (core.phase2.scene): "k: predicted", and
+    "-> observed" once grasped; green = match, red = mismatch, white = not (yet) compared."""
+    text = f"{record['object']}: {record['predicted']['label']}"
+    obs = record.get("observed")
+    if not obs:
+        return text, PENDING_BGR
+    text += f" -> {obs['label'] or 'uncategorised'}"
+    if obs["id"] < 0:
+        return text, PENDING_BGR
+    return text, MATCH_BGR if record.get("match") else MISMATCH_BGR
+
+
+def draw_scene_predictions(depth, records, path: str | Path, *, scale: int = 4,
+                           title: str = "") -> Path:
+    """Write a PNG of the range image `depth` [m] (colour map, NaN black, enlarged `scale`
+    times) with every scene record's label (scene_label) at its pixel: the detected
+    object's centre projected into the image (records without a pixel are listed under the
+    image). Returns the path."""
+    import cv2
+
+    depth = np.asarray(depth, np.float32)
+    finite = np.isfinite(depth)
+    grey = np.zeros(depth.shape, np.uint8)
+    if finite.any():
+        lo, hi = float(depth[finite].min()), float(depth[finite].max())
+        grey[finite] = np.clip(255 * (hi - depth[finite]) / max(hi - lo, 1e-6), 0, 255)
+        # equalised: the objects stand a few centimetres off the table, a small part of
+        # the image's depth range
+        grey = cv2.equalizeHist(grey)
+    img = cv2.applyColorMap(grey, cv2.COLORMAP_VIRIDIS)
+    img[~finite] = 0
+    img = cv2.resize(img, (depth.shape[1] * scale, depth.shape[0] * scale),
+                     interpolation=cv2.INTER_NEAREST)
+    font, unplaced, boxes = cv2.FONT_HERSHEY_SIMPLEX, [], []
+    dots = [None if r.get("pixel") is None else
+            tuple(int(round(c * scale)) for c in r["pixel"]) for r in records]
+    for rec, dot in zip(records, dots):
+        if dot is not None:
+            cv2.circle(img, dot, 6, scene_label(rec)[1], -1)
+            cv2.circle(img, dot, 6, (0, 0, 0), 1)
+    for rec, dot in zip(records, dots):
+        text, colour = scene_label(rec)
+        if dot is None:
+            unplaced.append((text, colour))
+            continue
+        (w, h), _ = cv2.getTextSize(text, font, 0.45, 1)
+        x = int(np.clip(dot[0] - w // 2, 2, img.shape[1] - w - 2))
+        # above the dot, else below, else further out: no label covers another
+        for dy in (-12, h + 14, -12 - (h + 10), 2 * h + 24, -12 - 2 * (h + 10)):
+            y = int(np.clip(dot[1] + dy, h + 2, img.shape[0] - 4))
+            box = (x - 2, y - h - 3, x + w + 2, y + 4)
+            if not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3]
+                       for b in boxes):
+                break
+        boxes.append(box)
+        cv2.rectangle(img, box[:2], box[2:], (0, 0, 0), -1)
+        cv2.putText(img, text, (x, y), font, 0.45, colour, 1, cv2.LINE_AA)
+    lines = ([title] if title else []) + [t for t, _ in unplaced]
+    if lines:
+        band = np.zeros((18 * len(lines) + 6, img.shape[1], 3), np.uint8)
+        for i, line in enumerate(lines):
+            cv2.putText(band, line, (4, 16 + 18 * i), font, 0.45,
+                        PENDING_BGR if i < (1 if title else 0) else unplaced[i - bool(title)][1],
+                        1, cv2.LINE_AA)
+        img = np.vstack([img, band])
+    path = Path(path)
+    if not cv2.imwrite(str(path), img):
+        raise OSError(f"cannot write {path}")
+    return path

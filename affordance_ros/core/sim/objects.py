@@ -54,6 +54,19 @@ def half_height(shape: str, dims, orientation) -> float:
     return dims[0] / 2
 
 
+def footprint_radius(shape: str, dims, orientation) -> float:
+    """Radius [m] of a circle about the centre that holds the shape's footprint on the table
+    in `orientation` (xyzw): two objects whose circles are apart do not touch."""
+    r = quaternion_to_matrix(orientation)
+    if shape == "box":
+        return 0.5 * math.hypot(*(np.abs(r[:2, :]) @ np.asarray(dims)))
+    if shape == "sphere":
+        return dims[0] / 2
+    if abs(r[2, 2]) > 0.5:  # upright cylinder
+        return dims[0] / 2
+    return 0.5 * math.hypot(dims[0], dims[1])
+
+
 def sample_shape(rng: np.random.Generator, cfg: ObjectConfig) -> str:
     w = np.asarray(cfg.shape_weights, float)
     return SHAPES[int(rng.choice(len(SHAPES), p=w / w.sum()))]

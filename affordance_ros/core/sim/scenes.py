@@ -57,17 +57,6 @@ class Scene:
     gaps: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [m] pairwise
 
 
-def _footprint_radius(shape, dims, orn) -> float:
-    r = quaternion_to_matrix(orn)
-    if shape == "box":
-        return 0.5 * math.hypot(*(np.abs(r[:2, :]) @ np.asarray(dims)))
-    if shape == "sphere":
-        return dims[0] / 2
-    if abs(r[2, 2]) > 0.5:  # upright cylinder
-        return dims[0] / 2
-    return 0.5 * math.hypot(dims[0], dims[1])
-
-
 def _distance(client, a: int, b: int, limit: float = 1.0) -> float:
     pts = p.getClosestPoints(a, b, limit, physicsClientId=client)
     return min((float(c[8]) for c in pts), default=limit)
@@ -112,7 +101,7 @@ def _place(cell, rng, n, size_range, min_gap, near_gap, near_probability, table_
         dims = tuple(float(v) for v in rng.uniform(*size_range, obj._N_DIMS[shape]))
         orn = obj.sample_orientation(rng, shape, cfg)
         z = t.height + obj.half_height(shape, dims, orn)
-        rad = _footprint_radius(shape, dims, orn)
+        rad = obj.footprint_radius(shape, dims, orn)
         body = cell.spawn_object(shape, dims, position=(0.0, 0.0, -5.0), orientation=orn)
         for _attempt in range(max_attempts):
             if bodies and rng.random() < near_probability:
