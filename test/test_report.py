@@ -132,9 +132,9 @@ def test_missing_inputs_say_not_run(tmp_path):
     md = rep.markdown.read_text()
     assert rep.html.is_file() and rep.figures == [] and rep.headline == {}
     # in the report's order: results first, the run's set-up last
-    assert rep.not_run == ["scene", "phase1", "phase2", "predict_checks", "benchmarks",
-                           "configuration", "timings"]
-    assert md.count(": not run.") == 7
+    assert rep.not_run == ["scene", "phase1", "phase2", "predict_checks", "scenes",
+                           "benchmarks", "configuration", "timings"]
+    assert md.count(": not run.") == 8
     assert "<img" not in rep.html.read_text()
 
 
@@ -222,3 +222,51 @@ def test_paper_category_matching_ignores_numbering_and_moved():
     assert not matches_paper_category("disappeared", "grasped and disappeared")
     assert not matches_paper_category("pushed", "grasped")
     assert not matches_paper_category(None, "pushed")
+
+
+def test_scene_mode_section(tmp_path):
+    """The scene section from a scenes.jsonl as the explorer writes it: the predicted vs
+    observed table in grasp order, the match fraction over categorised outcomes (headline),
+    the scene's figure; a scene run again after an interruption counts once."""
+    from affordance_ros.core.phase2.scene import SCENES_FORMAT, scene_record
+    from affordance_ros.core.phase2.trial import SeenObject
+    from affordance_ros.core.recording.jsonl import JsonlWriter
+    from affordance_ros.core.report.scene_figure import draw_scene_predictions
+    from affordance_ros.tools.report import read_scene_records, write_report
+
+    def rec(k, order, pred, obs, label_obs):
+        r = scene_record(0, k, 3, order, SeenObject(np.array([0.5 + 0.05 * k, 0.1, 0.8]),
+                                                     np.zeros(31)), 0.1,
+                         {"id": 7 + k, "shape": "box", "dimensions": [0.1, 0.12, 0.09],
+                          "position": [0.5, 0.1, 0.8]}, (40.0 + 30 * k, 70.0),
+                         {"id": pred, "label": ["grasped", "pushed"][pred],
+                          "probabilities": [0.8, 0.2]})
+        r.update(grasped=True, observed={"id": obs, "label": label_obs, "message": ""},
+                 match=obs >= 0 and obs == pred, figure="scene_000.png")
+        return r
+
+    records = [rec(1, 0, 0, 0, "grasped"), rec(0, 1, 1, 0, "grasped"), rec(2, 2, 1, -1, "")]
+    path = tmp_path / "scenes.jsonl"
+    with JsonlWriter(path, {"format": SCENES_FORMAT, "version": 1}) as w:
+        w.append({**records[0], "match": False})  # an interrupted first run of the scene
+        for r in records:
+            w.append(r)
+    draw_scene_predictions(np.full((144, 176), 1.2, np.float32), records,
+                           tmp_path / "scene_000.png")
+    assert [r["object"] for r in read_scene_records(path)] == [1, 0, 2]
+    rep = write_report(tmp_path / "report", scenes=path)
+    md = rep.markdown.read_text()
+    assert rep.headline["scene_matches"] == "1/2 (50 %)"
+    assert "3 object(s) detected in 1 scene(s), 3 grasped" in md
+    assert "**1 of 2** categorised outcomes matched" in md
+    assert "1 outcome(s) fell in a combination" in md
+    table = [line for line in md.splitlines() if line.startswith("| 0 |")]
+    assert table == [
+        "| 0 | 1 | 1 | box 0.10x0.12x0.09 m | (0.55, 0.10) | +0.10 | grasped (0.80) | grasped "
+        "| yes |",
+        "| 0 | 0 | 2 | box 0.10x0.12x0.09 m | (0.50, 0.10) | +0.10 | pushed (0.80) | grasped "
+        "| **NO** |",
+        "| 0 | 2 | 3 | box 0.10x0.12x0.09 m | (0.60, 0.10) | +0.10 | pushed (0.80) | "
+        "uncategorised |  |"]
+    assert (tmp_path / "report" / "figures" / "scene_mode_scene_000.png").is_file()
+    assert "scenes" not in rep.not_run

@@ -12,6 +12,7 @@
     python -m affordance_ros.tools.report --phase1 DIR --phase2 DIR --out DIR
         [--scene PNG | --demo-scene] [--benchmarks benchmarks.json] [--timings timings.json]
         [--config run.json|run.yaml] [--predict-checks checks.json] [--relations relations.jsonl]
+        [--scenes scenes.jsonl]
 
 Inputs (each optional; a missing one gives its section a "not run" line, never an error):
 * phase1_dir: what `phase1_batch` / primitive_discovery write (primitives.json, table_i.csv,
@@ -24,6 +25,7 @@ Inputs (each optional; a missing one gives its section a "not run" line, never a
 * config: any (nested) dict; timings: {stage: seconds} (a value may also be a dict with
   "seconds" and other fields); benchmarks: benchmarks.json of `scripts/benchmark` (path, its
   folder, or the loaded dict); predict_checks: [{object, predicted, outcome, match, ...}];
+* scenes: the explorer's scenes.jsonl (scene mode, core.phase2.scene), its figures beside it;
 * paper: overrides of PAPER (the reference values shown beside ours).
 """
 
@@ -47,6 +49,8 @@ from affordance_ros.core.phase2.dataset import (
     grasp_outcome_summary,
     read_relation_records,
 )
+from affordance_ros.core.phase2.scene import SCENES_FORMAT, match_summary
+from affordance_ros.core.recording.jsonl import read_jsonl
 from affordance_ros.core.report.doc import Doc
 from affordance_ros.core.report.paper import paper_reference
 from affordance_ros.core.report.scene_figure import demo_scene_figure
@@ -497,6 +501,64 @@ def _section_predict(doc: Doc, checks: list[dict] | None, rep: Report) -> None:
               "Live checks in total: predicted (rows) vs observed (columns) category")
 
 
+def read_scene_records(path) -> list[dict]:
+    """The scene mode's records (scenes.jsonl, core.phase2.scene): the last record of every
+    (scene, object), in grasp order within a scene (a scene run again after an interruption
+    replaces its earlier records)."""
+    latest = {}
+    for r in read_jsonl(path, SCENES_FORMAT).records:
+        latest.pop((r["scene"], r["object"]), None)
+        latest[(r["scene"], r["object"])] = r
+    return sorted(latest.values(), key=lambda r: (r["scene"], r["order"]))
+
+
+def scene_rows(records: list[dict]) -> list[list[str]]:
+    rows = []
+    for r in records:
+        t = r.get("truth")
+        truth = (f"{t['shape']} {'x'.join(f'{v:.2f}' for v in t['dimensions'])} m"
+                 if t else "")
+        centre = "" if r.get("centre") is None else \
+            f"({r['centre'][0]:.2f}, {r['centre'][1]:.2f})"
+        p = r["predicted"]
+        obs = r.get("observed")
+        observed = r.get("skipped", "not grasped") if not obs else \
+            (obs["label"] or "uncategorised")
+        match = "" if not obs or obs["id"] < 0 else ("yes" if r["match"] else "**NO**")
+        rows.append([str(r["scene"]), str(r["object"]), str(r["order"] + 1), truth, centre,
+                     f"{r['alpha']:+.2f}",
+                     f"{p['label']} ({max(p['probabilities'] or [0]):.2f})", observed, match])
+    return rows
+
+
+def _section_scenes(doc: Doc, scenes, rep: Report) -> None:
+    doc.heading(2, "6. Scene mode: several objects, predicted vs observed (paper Figure 7)")
+    if scenes is None or not Path(scenes).is_file():
+        doc.not_run("Scene mode (explorer run: scene)")
+        rep.not_run.append("scenes")
+        return
+    records = read_scene_records(scenes)
+    s = match_summary(records)
+    n_scenes = len({r["scene"] for r in records})
+    uncategorised = s["grasped"] - s["categorised"]
+    if s["categorised"]:
+        rep.headline["scene_matches"] = (f"{s['matched']}/{s['categorised']} "
+                                         f"({100 * s['match_fraction']:.0f} %)")
+    doc.para(f"{s['objects']} object(s) detected in {n_scenes} scene(s), {s['grasped']} "
+             f"grasped, nearest the robot base first, perceived again before every grasp. "
+             f"**{s['matched']} of {s['categorised']}** categorised outcomes matched the "
+             f"category /predict_effect gave for the object in the scene's first perception"
+             + (f"; {uncategorised} outcome(s) fell in a combination of channel categories "
+                f"discarded as unpredictable" if uncategorised else "") + ".")
+    doc.table(["scene", "object", "grasp", "ground truth", "detected centre [m]", "alpha",
+               "predicted (p)", "observed", "match"], scene_rows(records))
+    folder = Path(scenes).parent
+    for figure in dict.fromkeys(r.get("figure") for r in records if r.get("figure")):
+        doc.image(folder / figure, f"{figure}: the scene's range image; per detected object "
+                  "'object: predicted -> observed' (green: match, red: mismatch, white: "
+                  "not compared)", f"scene_mode_{figure}")
+
+
 def benchmark_rows(bench: dict) -> list[list[str]]:
     rows = []
     for key, r in bench.get("results", {}).items():
@@ -511,7 +573,7 @@ def benchmark_rows(bench: dict) -> list[list[str]]:
 
 
 def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
-    doc.heading(2, "6. Benchmarks (this machine)")
+    doc.heading(2, "7. Benchmarks (this machine)")
     if not bench:
         doc.not_run("Benchmarks (run `scripts/benchmark`)")
         rep.not_run.append("benchmarks")
@@ -534,7 +596,8 @@ def _section_benchmarks(doc: Doc, bench: dict | None, rep: Report) -> None:
 
 def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, scene_png=None,
                  config: dict | None = None, timings: dict | None = None, benchmarks=None,
-                 predict_checks: list[dict] | None = None, paper: dict | None = None,
+                 predict_checks: list[dict] | None = None, scenes=None,
+                 paper: dict | None = None,
                  title: str = "affordance_ros run report", embed_images: bool = True) -> Report:
     """Write out_dir/report.md and out_dir/report.html (figures copied to out_dir/figures/).
     Every input is optional; see the module docstring."""
@@ -548,6 +611,7 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, s
                     seed=(config or {}).get("seed"))
     _section_phase2(body, Path(phase2_dir) if phase2_dir else None, ref, rep, relations)
     _section_predict(body, predict_checks, rep)
+    _section_scenes(body, scenes, rep)
     _section_benchmarks(body, load_benchmarks(benchmarks), rep)
     _section_config(body, config, timings, rep)
 
@@ -567,7 +631,8 @@ def write_report(out_dir, *, phase1_dir=None, phase2_dir=None, relations=None, s
               "accuracy_resplits": "effect prediction, mean over further balanced splits",
               "grasp_still_share": f"grasps that left the object within "
                                    f"{100 * STILL_DISTANCE:.0f} cm (ground truth)",
-              "predict_checks": "live /predict_effect matched the executed grasp"}
+              "predict_checks": "live /predict_effect matched the executed grasp",
+              "scene_matches": "scene mode: predictions matched (categorised outcomes)"}
     paper_says = {"paper_primitives_found": f"{len(ref['table_i'])} primitives",
                   "grasp_speed_threshold": f"~{ref['grasp_speed_threshold']}",
                   "categories": str(len(ref["table_iii"])),
@@ -613,6 +678,7 @@ def main(argv=None) -> int:
     ap.add_argument("--predict-checks", help="JSON list of {object, predicted, outcome, match}")
     ap.add_argument("--relations", help="Phase II relations.jsonl (where the grasp left the "
                     "objects, from its simulator ground truth)")
+    ap.add_argument("--scenes", help="the scene mode's scenes.jsonl (its figures beside it)")
     ap.add_argument("--no-embed", action="store_true", help="HTML references figures/ instead")
     args = ap.parse_args(argv)
     try:
@@ -630,7 +696,7 @@ def main(argv=None) -> int:
                            config=_load_mapping(args.config), timings=timings,
                            benchmarks=args.benchmarks,
                            predict_checks=_load_mapping(args.predict_checks),
-                           embed_images=not args.no_embed)
+                           scenes=args.scenes, embed_images=not args.no_embed)
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
