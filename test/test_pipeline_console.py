@@ -88,3 +88,29 @@ def test_summary_says_where_to_look(tmp_path):
     assert "finished in 2.1 min" in text
     assert "PROBLEMS" in summary(tmp_path, report, {}, 1.0, ["sim_bridge did not exit"])
 
+
+
+def test_summary_shows_the_scene_table(tmp_path):
+    """The run's final block holds the scene's predicted vs observed rows in grasp order and
+    the match fraction over categorised outcomes."""
+    from affordance_ros.tools.pipeline import scene_summary
+
+    def rec(k, order, pred, obs):
+        return {"scene": 0, "object": k, "order": order, "alpha": 0.1, "grasped": True,
+                "truth": {"shape": "box", "dimensions": [0.1, 0.1, 0.1]},
+                "centre": [0.5, 0.1 * k, 0.8],
+                "predicted": {"id": pred, "label": ["grasped", "pushed"][pred],
+                              "probabilities": [0.7, 0.3]},
+                "observed": {"id": obs, "label": "" if obs < 0 else ["grasped", "pushed"][obs],
+                             "message": ""},
+                "match": obs == pred}
+
+    lines = scene_summary([rec(1, 0, 0, 0), rec(0, 1, 1, 0), rec(2, 2, 0, -1)])
+    assert lines[0].startswith(" Scene mode: 3 object(s) detected, grasped nearest first")
+    assert lines[1] == ("   1. object 1 box 0.10x0.10x0.10 m at (0.50, 0.10), alpha +0.10: "
+                        "grasped (0.70) -> grasped  yes")
+    assert lines[2].endswith("pushed (0.70) -> grasped  NO")
+    assert lines[3].endswith("-> uncategorised  -")
+    assert lines[4] == "   1 of 2 categorised outcomes matched the prediction (50 %)"
+    text = summary(tmp_path, tmp_path / "report.md", {}, 60.0, [], lines)
+    assert text.index("Scene mode:") < text.index("Where to look:")

@@ -15,7 +15,10 @@ recording the session to MCAP from start to end):
    from it (~/train, with the simulation paused: Algorithm 2 + the effect predictor;
    <out>/phase2 reports and model.npz).
 3. Live checks: new objects, /predict_effect, execute the grasp, compare categories.
-4. The report (<out>/report/report.md and .html) with the run's timings and configuration.
+4. One scene (`explorer` run=scene, core.phase2.scene): 4 objects at once, a prediction for
+   each, then the grasp on each nearest first; predicted vs observed per object
+   (<out>/explorer/scenes.jsonl, scene_000.png), the table also in the run's final block.
+5. The report (<out>/report/report.md and .html) with the run's timings and configuration.
 
 The console shows the work: the batch stages count their trials, the graph stages the trials
 the explorer has finished (the records it appends to phase1_trials.jsonl, relations.jsonl and
@@ -45,6 +48,7 @@ from affordance_ros.core.phase2.exploration import (
     run_phase2_batch,
     select_primitive,
 )
+from affordance_ros.core.phase2.scene import match_summary
 from affordance_ros.core.recording.jsonl import read_jsonl
 from affordance_ros.core.report.scene_figure import demo_scene_figure
 from affordance_ros.tools.cell_demo import config_file
@@ -52,7 +56,7 @@ from affordance_ros.tools.graph import GraphProbe, NodeProcess, NodeProcessError
 from affordance_ros.tools.phase1_batch import main as phase1_batch_main
 from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
 from affordance_ros.tools.provenance import provenance
-from affordance_ros.tools.report import write_report
+from affordance_ros.tools.report import read_scene_records, scene_rows, write_report
 
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
@@ -64,8 +68,9 @@ PRESETS = {
     # two channel clusters at most (k_max 2) and a lower predictability bar (0.7) give two
     # categories, touched or not, predicted at ~0.86; k_max 5 split the touch into five
     # levels that no predictor told apart on 25 test instances)
+    # scene_objects: the objects of the one scene (smoke: 2, the fewest that make it a scene)
     "smoke": dict(p1_graph=(12, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=150,
-                  p2_graph=1, checks=1,
+                  p2_graph=1, checks=1, scene_objects=2,
                   learning={"accuracy_threshold": 0.7, "k_max": 2, "resplits": 0,
                             "perfect_baseline": False, "learning_curve": [100]}),
     # (quick: Algorithm 2 finds two categories from ~400 trials on with the slow grasp,
@@ -73,15 +78,16 @@ PRESETS = {
     # clean slow grasps: with 10 the grasp group had 2 plus a raced V 0.31 swing, and the
     # noise filter (3 executions) dropped it whenever that swing hit instead)
     "quick": dict(p1_graph=(17, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
-                  p2_graph=2, checks=2),
+                  p2_graph=2, checks=2, scene_objects=4),
     # (default, paper: 20 live checks on new objects, so their match rate means something;
     # 3 Phase II graph trials show the graph's trials join the batch's dataset)
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
-                    p2_graph=3, checks=20),
+                    p2_graph=3, checks=20, scene_objects=4),
     "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2797,
-                  p2_graph=3, checks=20),
+                  p2_graph=3, checks=20, scene_objects=4),
 }
 SIM_TIME = {"use_sim_time": True}
+SCENE_SEED = 3000  # + the run's seed: the scene's objects, places and approach directions
 # Not recorded: the camera streams (~40 MB a minute; camera_info alone replays nothing, and a
 # subscriber to it would make sim_bridge render during Phase I), parameter events, rosout.
 EXCLUDE_TOPICS = ["^/perception/debug_image$", "^/parameter_events$", "^/camera/depth/image$",
@@ -222,6 +228,15 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
                 follow_explorer(explorer, dirs["explorer"] / "checks.jsonl", p["checks"],
                                 "live checks", "check", timeout=3600)
                 _explorer_ok(dirs["explorer"])
+            with Stage(f"scene mode ({p['scene_objects']} objects)", timings):
+                explorer = launch("explorer", {
+                    "run": "scene", **explorer_p2, "scene.scenes": 1,
+                    "scene.objects": p["scene_objects"], "scene.seed": SCENE_SEED + seed},
+                    log_name="explorer-scene")
+                # one record per detected object (about one per placed object)
+                follow_explorer(explorer, dirs["explorer"] / "scenes.jsonl",
+                                p["scene_objects"], "scene objects", "object", timeout=1800)
+                _explorer_ok(dirs["explorer"])
         except (NodeProcessError, RuntimeError, ValueError, OSError) as exc:
             log(f"FAILED: {exc}")
             _stop(nodes)
@@ -236,7 +251,10 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
     (out / "timings.json").write_text(json.dumps(timings, indent=2))
     checks = _checks(dirs["explorer"] / "checks.jsonl")
     report, headline = _report(out, dirs, run_config, timings, checks)
-    print(summary(out, report, headline, timings["total"], problems), flush=True)
+    scenes = dirs["explorer"] / "scenes.jsonl"
+    print(summary(out, report, headline, timings["total"], problems,
+                  scene_summary(read_scene_records(scenes)) if scenes.exists() else ()),
+          flush=True)
     if problems:
         log("node shutdown problems:\n" + "\n".join(problems))
         return 1
@@ -244,13 +262,16 @@ def run(preset: str, out: Path, seed: int = 0, workers: int = 2) -> int:
 
 
 def summary(out: Path, report: Path, headline: dict, seconds: float,
-            problems: list[str]) -> str:
-    """The block that ends a run: the headline figures and where to look."""
+            problems: list[str], scene_lines=()) -> str:
+    """The block that ends a run: the headline figures, the scene's predicted vs observed
+    table (scene_summary) and where to look."""
     rule = "=" * 78
     html = report.with_suffix(".html")
     ended = "finished" if not problems else "FINISHED WITH NODE SHUTDOWN PROBLEMS"
     lines = [rule, f" affordance_ros pipeline {ended} in {seconds / 60:.1f} min", ""]
     lines += [f"   {k}: {v}" for k, v in headline.items()]
+    if scene_lines:
+        lines += [""] + list(scene_lines)
     lines += ["", " Where to look:",
               f"   report     {html}",
               f"              open it in a browser: xdg-open {html}",
@@ -260,6 +281,23 @@ def summary(out: Path, report: Path, headline: dict, seconds: float,
               f"   node logs  {out / 'logs'}/<node>/",
               rule]
     return "\n".join(lines)
+
+
+def scene_summary(records: list[dict]) -> list[str]:
+    """The scene mode's predicted vs observed table (scenes.jsonl records, tools.report
+    read_scene_records) as console lines, in grasp order, and the match fraction over the
+    categorised outcomes."""
+    s = match_summary(records)
+    lines = [f" Scene mode: {s['objects']} object(s) detected, grasped nearest first "
+             f"(predicted -> observed):"]
+    for row in scene_rows(records):
+        scene, obj, step, truth, centre, alpha, predicted, observed, match = row
+        lines.append(f"   {step}. object {obj} {truth} at {centre}, alpha {alpha}: "
+                     f"{predicted} -> {observed}  {match.strip('*') or '-'}")
+    frac = f" ({100 * s['match_fraction']:.0f} %)" if s["categorised"] else ""
+    lines.append(f"   {s['matched']} of {s['categorised']} categorised outcomes matched the "
+                 f"prediction{frac}")
+    return lines
 
 
 RECORDED_BEFORE_PHASE1 = ("/tactile/signal", "/hand/state", "/behaviors/events", "/joint_states")
@@ -461,7 +499,8 @@ def _report(out: Path, dirs: dict, config: dict, timings: dict, checks: list[dic
     rep = write_report(out / "report", phase1_dir=dirs["phase1"], phase2_dir=dirs["phase2"],
                        relations=dirs["explorer"] / "relations.jsonl", scene_png=scene,
                        config=config, timings=timings,
-                       benchmarks=bench if bench.exists() else None, predict_checks=checks)
+                       benchmarks=bench if bench.exists() else None, predict_checks=checks,
+                       scenes=dirs["explorer"] / "scenes.jsonl")
     return rep.markdown, rep.headline
 
 

@@ -60,8 +60,22 @@ def test_smoke_pipeline_end_to_end(smoke_pipeline):
         assert c["predicted"]["id"] == expected.category_id
         assert c["observed"]["id"] == int(model.assign_effects(c["effect"])[0])
         assert c["match"] == (c["predicted"]["id"] == c["observed"]["id"])
+    # the scene: every detected object predicted (the model's answer for its f0 and alpha),
+    # grasped in turn, its effect categorised as the model does; the table in the summary
+    from affordance_ros.tools.report import read_scene_records
+
+    scene = read_scene_records(out / "explorer" / "scenes.jsonl")
+    assert len(scene) == scene[0]["detected"] >= 1
+    for r in scene:
+        expected = model.predict(r["features_predicted"], [r["alpha"]])
+        assert r["predicted"]["id"] == expected.category_id
+        if r["grasped"]:
+            assert r["observed"]["id"] == int(model.assign_effects(r["effect"])[0])
+    assert (out / "explorer" / "scene_000.png").is_file()
+    assert "Scene mode:" in smoke_pipeline.log and "categorised outcomes matched" in \
+        smoke_pipeline.log
     report = (out / "report" / "report.md").read_text()
-    assert "Table I" in report and "predict_effect" in report
+    assert "Table I" in report and "predict_effect" in report and "Scene mode" in report
     timings = json.loads((out / "timings.json").read_text())
     assert timings["total"] > 0
 
