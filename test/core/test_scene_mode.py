@@ -140,6 +140,7 @@ def test_scene_figure_draws_the_labels_at_their_pixels(tmp_path):
     ]
     assert scene_label(records[0]) == ("0: pushed -> pushed", MATCH_BGR)
     assert scene_label(records[2])[0] == "2: grasped"
+    assert scene_label({**records[2], "skipped": "not detected"})[0] == "2: grasped (not grasped)"
     path = draw_scene_predictions(depth, records, tmp_path / "scene.png", title="scene 0")
     img = cv2.imread(str(path))
     # 4x the image, plus a band with the title and the object without a pixel

@@ -37,6 +37,7 @@ def grasp_and_model(tmp_path_factory):
     return grasp, out / "primitives.json", out / "model.npz"
 
 
+@pytest.mark.timeout(600)  # ~80 s alone, 160 s beside other graph tests
 def test_scene_mode_predicts_then_grasps_nearest_first(grasp_and_model, launch, share_dir,
                                                         tmp_path):
     import cv2
@@ -66,7 +67,7 @@ def test_scene_mode_predicts_then_grasps_nearest_first(grasp_and_model, launch, 
     explorer = launch("explorer", params_files=[config / "explorer.yaml"],
                       parameters={**sim_time, "run": "scene", "output_dir": str(out),
                                   **SCENE})
-    explorer.wait(timeout=600.0)
+    explorer.wait(timeout=480.0)
     status = json.loads((out / "explorer_status.json").read_text())
     assert status["ok"], status["error"]
 

@@ -105,11 +105,12 @@ MATCH_BGR, MISMATCH_BGR, PENDING_BGR = (80, 200, 60), (60, 60, 230), (255, 255, 
 
 def scene_label(record: dict) -> tuple[str, tuple[int, int, int]]:
     """The text and colour (BGR) of one scene record (core.phase2.scene): "k: predicted", and
-    "-> observed" once grasped; green = match, red = mismatch, white = not (yet) compared."""
+    "-> observed" once grasped (" (not grasped)" for an object skipped); green = match, red =
+    mismatch, white = not (yet) compared."""
     text = f"{record['object']}: {record['predicted']['label']}"
     obs = record.get("observed")
     if not obs:
-        return text, PENDING_BGR
+        return text + (" (not grasped)" if record.get("skipped") else ""), PENDING_BGR
     text += f" -> {obs['label'] or 'uncategorised'}"
     if obs["id"] < 0:
         return text, PENDING_BGR
