@@ -270,3 +270,5 @@ def test_scene_mode_section(tmp_path):
         "uncategorised |  |"]
     assert (tmp_path / "report" / "figures" / "scene_mode_scene_000.png").is_file()
     assert "scenes" not in rep.not_run
+    # numbered in order, each number once (4 only comes with a Phase II run)
+    assert re.findall(r"^## (\d)\.", md, re.MULTILINE) == list("1235678")

@@ -208,7 +208,7 @@ def _fmt(v, nd: int = 3) -> str:
 # -------------------------------------------------------------------------------- sections
 
 def _section_config(doc: Doc, config: dict | None, timings: dict | None, rep: Report) -> None:
-    doc.heading(2, "7. Run configuration and stage timings")
+    doc.heading(2, "8. Run configuration and stage timings")
     if config:
         doc.table(["setting", "value"], [[k, _fmt(v)] for k, v in _flatten(config)],
                   "Configuration")
