@@ -76,14 +76,16 @@ def test_full_report(outputs, tmp_path):
                        config={"preset": "quick", "phase2": {"boxes": 10, "seed": 0}},
                        timings={"Phase I": 12.3, "phase1_graph_executions": 30,
                                 "total": 40.0},
-                       benchmarks=bench, predict_checks=checks)
+                       benchmarks=bench, predict_checks=checks,
+                       scenes=scene_file(tmp_path))
     md, html = rep.markdown.read_text(), rep.html.read_text()
     assert rep.not_run == []
     assert "not run" not in md.lower()
 
     # every figure the Markdown shows exists; the HTML embeds the same ones
     images = _md_images(md)
-    assert len(images) == 5  # Figure 5 x2, Figure 6, confusion matrix, range image
+    # Figure 5 x2, Figure 6, confusion matrix, range image, the scene's figure
+    assert len(images) == 6
     for rel in images:
         assert (rep.out_dir / rel).is_file()
     assert html.count("<img src=\"data:image/png;base64,") == len(images)
@@ -224,15 +226,15 @@ def test_paper_category_matching_ignores_numbering_and_moved():
     assert not matches_paper_category(None, "pushed")
 
 
-def test_scene_mode_section(tmp_path):
-    """The scene section from a scenes.jsonl as the explorer writes it: the predicted vs
-    observed table in grasp order, the match fraction over categorised outcomes (headline),
-    the scene's figure; a scene run again after an interruption counts once."""
+def scene_file(folder: Path) -> Path:
+    """A scenes.jsonl as the explorer writes it (core.phase2.scene records) with its figure:
+    three objects, grasped in the order 1, 0, 2; the first a match, the second a mismatch,
+    the third's outcome uncategorised; and a first, interrupted, record of the scene's first
+    object that the later one replaces."""
     from affordance_ros.core.phase2.scene import SCENES_FORMAT, scene_record
     from affordance_ros.core.phase2.trial import SeenObject
     from affordance_ros.core.recording.jsonl import JsonlWriter
     from affordance_ros.core.report.scene_figure import draw_scene_predictions
-    from affordance_ros.tools.report import read_scene_records, write_report
 
     def rec(k, order, pred, obs, label_obs):
         r = scene_record(0, k, 3, order, SeenObject(np.array([0.5 + 0.05 * k, 0.1, 0.8]),
@@ -246,13 +248,23 @@ def test_scene_mode_section(tmp_path):
         return r
 
     records = [rec(1, 0, 0, 0, "grasped"), rec(0, 1, 1, 0, "grasped"), rec(2, 2, 1, -1, "")]
-    path = tmp_path / "scenes.jsonl"
+    path = folder / "scenes.jsonl"
     with JsonlWriter(path, {"format": SCENES_FORMAT, "version": 1}) as w:
         w.append({**records[0], "match": False})  # an interrupted first run of the scene
         for r in records:
             w.append(r)
     draw_scene_predictions(np.full((144, 176), 1.2, np.float32), records,
-                           tmp_path / "scene_000.png")
+                           folder / "scene_000.png")
+    return path
+
+
+def test_scene_mode_section(tmp_path):
+    """The scene section from a scenes.jsonl as the explorer writes it: the predicted vs
+    observed table in grasp order, the match fraction over categorised outcomes (headline),
+    the scene's figure; a scene run again after an interruption counts once."""
+    from affordance_ros.tools.report import read_scene_records, write_report
+
+    path = scene_file(tmp_path)
     assert [r["object"] for r in read_scene_records(path)] == [1, 0, 2]
     rep = write_report(tmp_path / "report", scenes=path)
     md = rep.markdown.read_text()
