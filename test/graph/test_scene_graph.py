@@ -121,3 +121,77 @@ def test_scene_mode_predicts_then_grasps_nearest_first(grasp_and_model, launch, 
         assert 0 <= u < 176 and 0 <= v < 144
         # the pixel lies on the object: its depth is nearer than the table behind it
         assert np.isfinite(depth[int(v), int(u)])
+
+
+@pytest.mark.timeout(600)
+def test_scene_mode_operator_mode_on_the_standin_driver(grasp_and_model, launch, probe,
+                                                        share_dir, tmp_path):
+    """Hardware: standin_driver in place of sim_bridge (no sim services), the explorer in
+    operator mode asks the operator to place the scene's objects and, after every grasp, to
+    take the grasped one away; the operator (this test) does it with the stand-in's
+    ~/place_object and ~/clear_objects and calls ~/object_placed each time."""
+    from std_srvs.srv import Trigger
+
+    from affordance_interfaces.srv import SpawnObject
+    from affordance_ros.core.phase2.scene import SCENES_FORMAT, SceneConfig, scene_layout
+    from affordance_ros.core.recording.jsonl import read_jsonl
+
+    grasp, primitives, model_file = grasp_and_model
+    config = share_dir / "config"
+    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
+           parameters={"camera_rate": 5.0})
+    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
+    launch("range_features", params_files=[config / "range_features.yaml"])
+    launch("motion_controller", params_files=[config / "motion_controller.yaml"])
+    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+           parameters={"output_dir": str(tmp_path / "phase1"),
+                       "primitives_file": str(primitives)})
+    launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
+           parameters={"model_path": str(model_file)})
+    out = tmp_path / "explorer"
+    explorer = launch("explorer", params_files=[config / "explorer.yaml"],
+                      parameters={"run": "scene", "operator_mode": True, "output_dir": str(out),
+                                  "scene.objects": 2, "scene.seed": 11})
+    place = probe.node.create_client(SpawnObject, "/standin_driver/place_object")
+    clear = probe.node.create_client(Trigger, "/standin_driver/clear_objects")
+    placed = probe.node.create_client(Trigger, "/explorer/object_placed")
+    specs = scene_layout(SceneConfig(objects=2, seed=11), 0)
+
+    def put(spec_list):
+        assert probe.call(clear, Trigger.Request(), timeout=10.0, attempts=3).success
+        for s in spec_list:
+            req = SpawnObject.Request(shape=s.shape, dimensions=list(s.dimensions),
+                                      use_pose=True, rest_on_table=True)
+            req.pose.position.x, req.pose.position.y = s.position
+            o = req.pose.orientation
+            o.x, o.y, o.z, o.w = s.orientation
+            assert probe.call(place, req, timeout=10.0).success
+        probe.spin_for(1.0)  # a camera frame of the new scene reaches perception
+        assert probe.call(placed, Trigger.Request(), timeout=10.0).success
+
+    probe.wait_until(lambda: "operator: place the scene's objects" in explorer.output(), 60.0,
+                     "the explorer asking for the scene")
+    log = explorer.output()
+    for s in specs:  # it says what goes where
+        assert f"{s.shape} {np.round(s.dimensions, 2).tolist()} m at " \
+               f"({s.position[0]:.2f}, {s.position[1]:.2f})" in log
+    put(specs)
+    remaining = list(specs)
+    for k in range(2):
+        probe.wait_until(lambda k=k: explorer.output().count("operator: take away") > k, 120.0,
+                         f"the explorer asking to take away object {k + 1}")
+        line = explorer.output().split("operator: take away the object grasped at (")[k + 1]
+        x, y = (float(v) for v in line.split(")")[0].split(", "))
+        gone = min(remaining, key=lambda s: math.dist(s.position, (x, y)))
+        assert math.dist(gone.position, (x, y)) < 0.06
+        remaining.remove(gone)
+        put(remaining)
+    explorer.wait(timeout=60.0)
+    status = json.loads((out / "explorer_status.json").read_text())
+    assert status["ok"], status["error"]
+    rows = read_jsonl(out / "scenes.jsonl", SCENES_FORMAT).records
+    assert len(rows) == 2 and all(r["grasped"] and r["truth"] is None for r in rows)
+    assert all(r["predicted"]["label"] and r["observed"] is not None for r in rows)
+    dist = [math.hypot(*r["grasp_centre"][:2]) for r in rows]
+    assert dist == sorted(dist)
+    assert (out / "scene_000.png").is_file()

@@ -333,10 +333,10 @@ async def run_scene(cell: SceneCell, scene: int, specs: Sequence[SceneObjectSpec
             rec["status_after"] = truth1["status"]
             rec["displacement"] = _r(np.asarray(truth1["position"], float)
                                      - np.asarray(before["position"], float))
-        await cell.remove(before, target_xy)
         last.pop(k, None)
-        if on_record is not None:
+        if on_record is not None:  # before the removal, which may wait for an operator
             on_record(rec)
+        await cell.remove(before, target_xy)
     return records
 
 
