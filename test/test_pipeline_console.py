@@ -111,6 +111,7 @@ def test_summary_shows_the_scene_table(tmp_path):
                         "grasped (0.70) -> grasped  yes")
     assert lines[2].endswith("pushed (0.70) -> grasped  NO")
     assert lines[3].endswith("-> uncategorised  -")
-    assert lines[4] == "   1 of 2 categorised outcomes matched the prediction (50 %)"
+    assert lines[4] == ("   1 of 2 categorised outcomes matched the prediction (50 %); "
+                        "Predicted: grasped 2, pushed 1")
     text = summary(tmp_path, tmp_path / "report.md", {}, 60.0, [], lines)
     assert text.index("Scene mode:") < text.index("Where to look:")

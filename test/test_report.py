@@ -271,7 +271,7 @@ def test_scene_mode_section(tmp_path):
     assert rep.headline["scene_matches"] == "1/2 (50 %)"
     assert "3 object(s) detected in 1 scene(s), 3 grasped" in md
     assert "**1 of 2** categorised outcomes matched" in md
-    assert "1 outcome(s) fell in a combination" in md
+    assert "1 outcome(s) fell in a combination" in md and "Predicted: pushed 2, grasped 1." in md
     table = [line for line in md.splitlines() if line.startswith("| 0 |")]
     assert table == [
         "| 0 | 1 | 1 | box 0.10x0.12x0.09 m | (0.55, 0.10) | +0.10 | grasped (0.80) | grasped "

@@ -56,7 +56,12 @@ from affordance_ros.tools.graph import GraphProbe, NodeProcess, NodeProcessError
 from affordance_ros.tools.phase1_batch import main as phase1_batch_main
 from affordance_ros.tools.phase2_batch import SIGNATURE, phase2_config_from_yaml
 from affordance_ros.tools.provenance import provenance
-from affordance_ros.tools.report import read_scene_records, scene_rows, write_report
+from affordance_ros.tools.report import (
+    prediction_counts,
+    read_scene_records,
+    scene_rows,
+    write_report,
+)
 
 PRESETS = {
     # phase1 graph trials (open, clenched), phase1 batch trials (open, clenched),
@@ -296,7 +301,7 @@ def scene_summary(records: list[dict]) -> list[str]:
                      f"{predicted} -> {observed}  {match.strip('*') or '-'}")
     frac = f" ({100 * s['match_fraction']:.0f} %)" if s["categorised"] else ""
     lines.append(f"   {s['matched']} of {s['categorised']} categorised outcomes matched the "
-                 f"prediction{frac}")
+                 f"prediction{frac}; {prediction_counts(records)}")
     return lines
 
 

@@ -512,6 +512,15 @@ def read_scene_records(path) -> list[dict]:
     return sorted(latest.values(), key=lambda r: (r["scene"], r["order"]))
 
 
+def prediction_counts(records: list[dict]) -> str:
+    """"Predicted: grasped 3, pushed 1" (how many objects got each predicted category)."""
+    counts: dict[str, int] = {}
+    for r in records:
+        counts[r["predicted"]["label"]] = counts.get(r["predicted"]["label"], 0) + 1
+    return "Predicted: " + ", ".join(f"{k} {v}" for k, v in
+                                     sorted(counts.items(), key=lambda kv: -kv[1]))
+
+
 def scene_rows(records: list[dict]) -> list[list[str]]:
     rows = []
     for r in records:
@@ -549,7 +558,8 @@ def _section_scenes(doc: Doc, scenes, rep: Report) -> None:
              f"**{s['matched']} of {s['categorised']}** categorised outcomes matched the "
              f"category /predict_effect gave for the object in the scene's first perception"
              + (f"; {uncategorised} outcome(s) fell in a combination of channel categories "
-                f"discarded as unpredictable" if uncategorised else "") + ".")
+                f"discarded as unpredictable" if uncategorised else "") + ". "
+             + prediction_counts(records) + ".")
     doc.table(["scene", "object", "grasp", "ground truth", "detected centre [m]", "alpha",
                "predicted (p)", "observed", "match"], scene_rows(records))
     folder = Path(scenes).parent
