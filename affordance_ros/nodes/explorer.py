@@ -347,6 +347,13 @@ class Explorer(Node):
                                      f"execution {goal.execution_id}")
         return res.result
 
+    def open_log(self, name: str, header: dict, match_keys: tuple[str, ...]) -> JsonlWriter:
+        """output_dir/name, append-only; resumed only if its header matches on match_keys."""
+        try:
+            return JsonlWriter(self.output_dir / name, header, match_keys=match_keys)
+        except (DatasetError, OSError) as exc:
+            raise ExplorerError(str(exc)) from exc
+
     async def run_phase1(self) -> None:
         cfg = self.phase1
         specs = trial_specs(cfg)
@@ -354,11 +361,7 @@ class Explorer(Node):
             specs = specs[: self.trial_limit]
         header = {"format": TRIALS_FORMAT, "version": 1, "phase1": asdict(cfg),
                   "operator_mode": self.operator_mode}
-        try:
-            log = JsonlWriter(self.output_dir / "phase1_trials.jsonl", header,
-                              match_keys=("format", "version", "phase1"))
-        except (DatasetError, OSError) as exc:
-            raise ExplorerError(str(exc)) from exc
+        log = self.open_log("phase1_trials.jsonl", header, ("format", "version", "phase1"))
         done = {(r["hand_state"], r["index"]) for r in log.existing}
         todo = [s for s in specs if s.key not in done]
         self.get_logger().info(f"Phase I: {len(todo)} trials to run ({len(done)} done before)")
@@ -456,9 +459,8 @@ class Explorer(Node):
                                             size_min=self.phase2.size_min,
                                             size_max=self.phase2.size_max,
                                             alpha_max=self.phase2.alpha_max))
-        log = JsonlWriter(self.output_dir / "checks.jsonl",
-                          {"format": "affordance_ros/predict_checks", "version": 1},
-                          match_keys=("format", "version"))
+        log = self.open_log("checks.jsonl", {"format": "affordance_ros/predict_checks",
+                                             "version": 1}, ("format", "version"))
         matches = 0
         try:
             for k, trial in enumerate(trials, start=1):
@@ -509,11 +511,7 @@ class Explorer(Node):
         header = {"format": SCENES_FORMAT, "version": 1, "behavior": grasp.name,
                   "scene": json.loads(json.dumps(asdict(cfg))),
                   "operator_mode": self.operator_mode}
-        try:
-            log = JsonlWriter(self.output_dir / "scenes.jsonl", header,
-                              match_keys=("format", "version", "scene"))
-        except (DatasetError, OSError) as exc:
-            raise ExplorerError(str(exc)) from exc
+        log = self.open_log("scenes.jsonl", header, ("format", "version", "scene"))
         rows: dict[int, set] = {}
         for r in log.existing:
             rows.setdefault(r["scene"], set()).add(r["object"])
