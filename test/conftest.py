@@ -109,6 +109,28 @@ def launch(ros_domain, tmp_path):
 
 
 @pytest.fixture
+def standin_cell(launch, share_dir, tmp_path):
+    """Factory: standin_cell(primitives_file, model_file) launches the hardware-side graph on
+    the stand-in driver (camera at 5 Hz): tactile, perception, motion, discovery serving the
+    given primitives, and the learner with the given model."""
+
+    def _start(primitives_file, model_file) -> None:
+        config = share_dir / "config"
+        launch("standin_driver", params_files=[config / "standin_driver.yaml"],
+               parameters={"camera_rate": 5.0})
+        launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
+        launch("range_features", params_files=[config / "range_features.yaml"])
+        launch("motion_controller", params_files=[config / "motion_controller.yaml"])
+        launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
+               parameters={"output_dir": str(tmp_path / "phase1"),
+                           "primitives_file": str(primitives_file)})
+        launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
+               parameters={"model_path": str(model_file)})
+
+    return _start
+
+
+@pytest.fixture
 def swing_loop(launch, share_dir):
     """Factory: swing_loop(real_time_factor) starts the loop a motion goal runs in, each node
     with its installed config file: sim_bridge (no camera frames, no status), and

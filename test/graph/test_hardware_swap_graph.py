@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.graph, pytest.mark.sim]
 
 
 def test_hardware_swap_standin_driver_operator_mode(smoke_pipeline, launch, probe, share_dir,
-                                                     tmp_path):
+                                                     tmp_path, standin_cell):
     """sim_bridge replaced by standin_driver (no PyBullet, wall-clock time, no sim-only
     services): the explorer in operator mode, perception and /predict_effect work unchanged."""
     from std_srvs.srv import Trigger
@@ -30,16 +30,7 @@ def test_hardware_swap_standin_driver_operator_mode(smoke_pipeline, launch, prob
     grasp = select_primitive(load_primitives(out / "phase1" / "primitives.json"), SIGNATURE)
     model = EffectModel.load(out / "phase2" / "model.npz")
     config = share_dir / "config"
-    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
-           parameters={"camera_rate": 5.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
-    launch("range_features", params_files=[config / "range_features.yaml"])
-    launch("motion_controller", params_files=[config / "motion_controller.yaml"])
-    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
-           parameters={"output_dir": str(tmp_path / "phase1"),
-                       "primitives_file": str(out / "phase1" / "primitives.json")})
-    launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
-           parameters={"model_path": str(out / "phase2" / "model.npz")})
+    standin_cell(out / "phase1" / "primitives.json", out / "phase2" / "model.npz")
     explorer = launch("explorer", params_files=[config / "explorer.yaml"],
                       parameters={"run": "check", "operator_mode": True, "check.count": 1,
                                   "output_dir": str(tmp_path / "explorer")})

@@ -125,7 +125,7 @@ def test_scene_mode_predicts_then_grasps_nearest_first(grasp_and_model, launch, 
 
 @pytest.mark.timeout(600)
 def test_scene_mode_operator_mode_on_the_standin_driver(grasp_and_model, launch, probe,
-                                                        share_dir, tmp_path):
+                                                        share_dir, tmp_path, standin_cell):
     """Hardware: standin_driver in place of sim_bridge (no sim services), the explorer in
     operator mode asks the operator to place the scene's objects and, after every grasp, to
     take the grasped one away; the operator (this test) does it with the stand-in's
@@ -138,16 +138,7 @@ def test_scene_mode_operator_mode_on_the_standin_driver(grasp_and_model, launch,
 
     grasp, primitives, model_file = grasp_and_model
     config = share_dir / "config"
-    launch("standin_driver", params_files=[config / "standin_driver.yaml"],
-           parameters={"camera_rate": 5.0})
-    launch("tactile_preprocessor", params_files=[config / "tactile_preprocessor.yaml"])
-    launch("range_features", params_files=[config / "range_features.yaml"])
-    launch("motion_controller", params_files=[config / "motion_controller.yaml"])
-    launch("primitive_discovery", params_files=[config / "primitive_discovery.yaml"],
-           parameters={"output_dir": str(tmp_path / "phase1"),
-                       "primitives_file": str(primitives)})
-    launch("affordance_learner", params_files=[config / "affordance_learner.yaml"],
-           parameters={"model_path": str(model_file)})
+    standin_cell(primitives, model_file)
     out = tmp_path / "explorer"
     explorer = launch("explorer", params_files=[config / "explorer.yaml"],
                       parameters={"run": "scene", "operator_mode": True, "output_dir": str(out),
