@@ -32,9 +32,10 @@ explorer:
       settle_time: 0.3           # [s] of cell time after placing, before the f0 frame
       home_duration: 1.0         # [s] batch mode: joint move to rest after the retreat
       observe_hold: 0.3          # [s] still before the first f_after frame
+      observe_after: hold        # f_after: hold (observe_hold after the grasp, the paper's) | settled (scene at rest)
       stable_tolerance: 0.01     # [m] f_after: the object centre moved less than this between frames
       stable_interval: 0.5       # [s] between the frames compared (a roll beyond the sensor noise)
-      max_observe_time: 8.0      # [s] give up waiting for the scene to settle (a ball rolls off in 4-8 s)
+      max_observe_time: 8.0      # [s] settled: give up waiting for the scene to settle (a ball rolls off in 4-8 s)
       observe_until: rest        # batch mode: settle/observe end on the objects' rest | frames (as the graph)
       rest_time: 0.1             # [s] rest = objects below objects.moving_speed for this long
       home_after_observe: false  # batch mode, observe_at grasp_end: false ends the trial at f_after

@@ -294,10 +294,12 @@ NOTES = """## How to read the figures
 - A **live check** places a new object, asks `/predict_effect`, executes the grasp and
   categorises what happened (`~/categorize_effect`); it cannot match when the outcome falls in a
   discarded combination.
-- The batch mode runs the node graph's cores in-process; it observes f_after once the
-  simulator says the objects are at rest (`observe_until: rest`), the graph by comparing camera
-  frames, which give the same effect words on seeded trials
-  (`test_a_trial_observed_at_rest_agrees_with_the_frame_protocol`).
+- The batch mode runs the node graph's cores in-process, through the same trial procedure.
+  f_after is the frame `observe_hold` after the grasp ended, the hand still closed at the
+  object (`observe_after: hold`, the paper's protocol): a pushed ball is seen where it rolled
+  by then, not where it stops. With `observe_after: settled` f_after waits for the scene to
+  stop changing instead (batch: the simulator's rest test, `observe_until: rest`; graph:
+  camera frames), and a large ball is seen to roll off the table.
 """.splitlines()
 
 

@@ -210,10 +210,11 @@ def test_the_wrist_skin_feels_a_wide_box_the_palm_cannot_reach(grasp, skin):
 def test_a_pushed_ball_rolls_a_distance_set_by_its_size(grasp, diameter):
     """Rolling friction (objects.sphere_rolling_friction) makes the grasp's push roll a ball a
     distance that grows with its size: a small one stops on the table in view, a large one
-    rolls off out of view (the paper's "disappeared")."""
-    from affordance_ros.core.phase2.exploration import run_phase2_trial
+    rolls off out of view (seen so when f_after waits for the scene to settle)."""
+    from affordance_ros.core.phase2.exploration import Phase2Config, run_phase2_trial
 
-    rec = run_phase2_trial(_trial("sphere", (diameter,), alpha=0.0), grasp)
+    rec = run_phase2_trial(_trial("sphere", (diameter,), alpha=0.0), grasp,
+                           Phase2Config(observe_after="settled"))
     assert rec["features_before"][1] == 1.0
     if diameter > 0.2:
         assert rec["status_after"] == "fallen" and rec["features_after"][1] == 0.0
@@ -224,7 +225,8 @@ def test_a_pushed_ball_rolls_a_distance_set_by_its_size(grasp, diameter):
 
 
 def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
-    """The batch's shortcut (observe_until rest, no home move after f_after) against the
+    """f_after once the scene settled (observe_after settled): the batch's shortcut
+    (observe_until rest, no home move after f_after) against the
     full-length protocol (frames, then home) on the same 8 seeded trials of the default
     schedule (boxes, cylinders, 2 spheres): the same effect words (describe_effect) wherever
     the frames saw the object at rest, centres within the camera noise, and 35 % fewer
@@ -241,9 +243,11 @@ def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
 
     trials = phase2_trials(Phase2Config(seed=3))[:8]
     assert {t.shape for t in trials} == {"box", "cylinder", "sphere"}
-    full = Phase2Config(seed=3, observe_until="frames", home_after_observe=True)
+    full = Phase2Config(seed=3, observe_after="settled", observe_until="frames",
+                        home_after_observe=True)
+    rest = Phase2Config(seed=3, observe_after="settled")
     records = {name: [run_phase2_trial(t, grasp, cfg) for t in trials]
-               for name, cfg in (("frames", full), ("rest", Phase2Config(seed=3)))}
+               for name, cfg in (("frames", full), ("rest", rest))}
     agree = 0
     for a, b in zip(records["frames"], records["rest"]):
         assert a["home"].startswith("home") and b["home"] == "not run"
@@ -261,6 +265,40 @@ def test_a_trial_observed_at_rest_agrees_with_the_frame_protocol(grasp):
     assert agree >= 7
     steps = {name: sum(r["sim_time"] for r in recs) for name, recs in records.items()}
     assert steps["rest"] < 0.65 * steps["frames"], steps
+
+
+def test_the_paper_protocol_sees_the_scene_as_the_grasp_left_it(grasp):
+    """observe_after hold (the default, the paper's): f_after is the frame observe_hold after
+    the grasp ended, whatever still rolls. On the same 8 seeded trials as above, the object
+    f_after sees stands where the ground truth had it then (the centre within 3 cm:
+    camera noise plus a ball's roll during the hold), a ball the grasp pushed is seen still
+    on the table however it ends, and the trials take fewer physics steps than waiting for
+    the scene to settle."""
+    from affordance_ros.core.phase2.exploration import (
+        Phase2Config,
+        phase2_trials,
+        run_phase2_trial,
+    )
+
+    trials = phase2_trials(Phase2Config(seed=3))[:8]
+    hold = [run_phase2_trial(t, grasp, Phase2Config(seed=3)) for t in trials]
+    settled = [run_phase2_trial(t, grasp, Phase2Config(seed=3, observe_after="settled"))
+               for t in trials]
+    balls = 0
+    for trial, rec in zip(trials, hold):
+        assert rec["observe_wait"] == 0.0 and rec["settled"] is False
+        assert rec["status_after"] != "fallen" and rec["features_after"][1] == 1.0
+        # how far f_after saw the object move against how far the truth had it moved
+        seen = np.asarray(rec["features_after"][2:5])
+        before = np.asarray(rec["features_before"][2:5])
+        moved_seen = np.linalg.norm(seen - before)
+        moved_truth = np.linalg.norm(np.asarray(rec["object_displacement"]))
+        assert abs(moved_seen - moved_truth) < 0.03, (rec["trial"], moved_seen, moved_truth)
+        balls += trial.shape == "sphere"
+    assert balls >= 1
+    steps = {name: sum(r["sim_time"] for r in recs)
+             for name, recs in (("hold", hold), ("settled", settled))}
+    assert steps["hold"] < steps["settled"], steps
 
 
 def test_frames_agree_when_the_centre_stays_put_whatever_the_pixel_counts():

@@ -33,6 +33,7 @@ from affordance_ros.core.phase1.exploration import Phase1Config
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.scene import SceneConfig
 from affordance_ros.core.phase2.trial import (
+    OBSERVE_AFTER,
     OBSERVE_AT,
     OBSERVE_UNTIL,
     SimTrialCell,
@@ -81,6 +82,11 @@ class Phase2Config(Settings):
                               "table first) or grasp_end (the paper's: the hand still at the "
                               "object; needs the self-filter)")
     observe_hold: float = setting(0.3, "[s] still before the first f_after frame", lo=0.0)
+    observe_after: str = setting("hold", "when f_after is taken: hold (the paper's: the frame "
+                                 "observe_hold after the grasp ended, the hand still closed "
+                                 "at the object, whatever still moves) or settled (once the "
+                                 "scene stopped changing, as observe_until decides: a pushed "
+                                 "ball is seen where it stops or not at all)")
     stable_tolerance: float = setting(0.01, "[m] observe by frames: f_after = the first frame "
                                       "whose object centre moved less than this (and that "
                                       "sees it as the frame before did)", lo=0.0)
@@ -127,6 +133,9 @@ class Phase2Config(Settings):
         if self.observe_until not in OBSERVE_UNTIL:
             raise ValueError(f"observe_until must be one of {', '.join(OBSERVE_UNTIL)}, got "
                              f"{self.observe_until!r}")
+        if self.observe_after not in OBSERVE_AFTER:
+            raise ValueError(f"observe_after must be one of {', '.join(OBSERVE_AFTER)}, got "
+                             f"{self.observe_after!r}")
         if self.observe_at not in OBSERVE_AT:
             raise ValueError(f"observe_at must be one of {', '.join(OBSERVE_AT)}, got "
                              f"{self.observe_at!r}")

@@ -2,8 +2,10 @@
 
 `phase2_trial(cell, trial, grasp, config)` is the paper's protocol: place the object, perceive
 f0 = (C, object features), execute the grasp primitive b(alpha) aimed at the perceived object,
-observe f_after once the scene stops changing, and return the relation instance
-<f_after - f0, f0, b(alpha)>. Where the effect is observed is `Phase2Config.observe_at`:
+observe f_after (`Phase2Config.observe_after`: `hold`, the paper's, a frame `observe_hold` after
+the grasp ended, the reflex's closing done, whatever still rolls; or `settled`, once the scene
+stopped changing), and return the relation instance <f_after - f0, f0, b(alpha)>. Where the
+effect is observed is `Phase2Config.observe_at`:
 `grasp_end` (the paper's: the hand still at the object once the reflex's closing settled; the
 robot self-filter keeps the hand out of the object features) or `home` (the arm brought beside
 the table first). Either way the arm goes home before the next trial.
@@ -39,6 +41,7 @@ from affordance_ros.core.sim import SimCell
 from affordance_ros.core.sim.objects import half_height
 
 OBSERVE_AT = ("grasp_end", "home")
+OBSERVE_AFTER = ("hold", "settled")
 OBSERVE_UNTIL = ("rest", "frames")
 
 
@@ -154,17 +157,21 @@ def observes_rest(cell: TrialCell, config) -> bool:
 async def observe_stable(cell: TrialCell, config, first_settle: float,
                          select: Callable[[Sequence[SeenObject]], SeenObject | None] | None
                          = None):
-    """f_after's object: perceive until two frames `stable_interval` apart agree (the object
-    is seen in both or in neither, its centre moved less than `stable_tolerance`) or
-    `max_observe_time` passed; then one recorded frame. With `observe_until` rest on a cell
-    that detects rest, that frame is taken once the objects are at rest instead. `select`
-    picks the object out of a frame's objects (default: the one nearest the object spot).
-    Returns (object or None, waited [s] after first_settle, settled)."""
+    """f_after's object. With `observe_after` hold, the recorded frame `first_settle` from
+    now (the scene as the grasp left it). With settled: perceive until two frames
+    `stable_interval` apart agree (the object is seen in both or in neither, its centre
+    moved less than `stable_tolerance`) or `max_observe_time` passed, then one recorded
+    frame; with `observe_until` rest on a cell that detects rest, that frame is taken once
+    the objects are at rest instead. `select` picks the object out of a frame's objects
+    (default: the one nearest the object spot). Returns (object or None, waited [s] after
+    first_settle, settled: the scene was seen to stop changing)."""
     if select is None:
         spot = cell.object_spot
 
         def select(objects):
             return select_object(objects, spot)
+    if config.observe_after == "hold":
+        return select((await cell.perceive(first_settle, record=True)).objects), 0.0, False
     if observes_rest(cell, config):
         waited, settled = await cell.until_rest(first_settle, first_settle +
                                                 config.max_observe_time, config.rest_time)
