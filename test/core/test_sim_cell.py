@@ -322,3 +322,28 @@ def test_grasp_8cm_box_from_the_table(fresh):
     (gt,) = fresh.object_ground_truth()
     assert gt.status == "in_hand"
     assert gt.position[2] > fresh.config.table.height + size / 2 + 0.12  # lifted ~15 cm
+
+
+def test_a_shared_arm_model_answers_each_cell_as_a_fresh_one_would():
+    """SimCell(kinematics=...) (the Phase II batch's cell per trial): the shared model is reset
+    and reseeded, so IK with random restarts (an unreachable target uses them all) and FK give
+    what the cell's own model gives, whatever the previous cell left in it; closing the cell
+    leaves the shared model open."""
+    from affordance_ros.core.cell.kinematics import ArmKinematics
+
+    config = SimCellConfig()
+    shared = ArmKinematics.from_sim_config(config)
+    try:
+        far = [1.6, 0.4, 0.9]
+        answers = []
+        for kin in (None, shared, shared):
+            with SimCell(config, seed=4, kinematics=kin) as c:
+                q = c.inverse_kinematics(far, PALM_DOWN)
+                answers.append((q, c.forward_kinematics(q)[0]))
+                c.kinematics.solve([0.5, -0.3, 1.0], PALM_UP)  # leaves the model elsewhere
+        for q, pos in answers[1:]:
+            np.testing.assert_array_equal(q, answers[0][0])
+            np.testing.assert_array_equal(pos, answers[0][1])
+        assert shared.forward_kinematics(np.zeros(7))[0].shape == (3,)  # still open
+    finally:
+        shared.close()

@@ -149,6 +149,17 @@ class ArmKinematics(PyBulletClientOwner):
         kwargs.setdefault("rest_pose", config.arm.rest_pose)
         return cls(cell_urdf(config), **kwargs)
 
+    def reset_state(self, rng: np.random.Generator | None = None) -> None:
+        """Back to the state of a newly loaded model: every movable joint at 0 (PyBullet's IK
+        starts from the model's current joint state), restarts drawn from `rng` (default:
+        seeded with 0). A model shared by consecutive owners then answers each of them as a
+        fresh one would."""
+        c = self.client
+        for j in self._movable:
+            p.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
+        self._q_cache = None
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+
     # ------------------------------------------------------------------ queries
     @property
     def num_joints(self) -> int:

@@ -26,6 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from affordance_ros.core.cell.config import SimCellConfig
+from affordance_ros.core.cell.kinematics import ArmKinematics
 from affordance_ros.core.cell.urdf import cell_urdf
 from affordance_ros.core.motion import GraspReflex, MotionConfig, execute_swing_hand
 from affordance_ros.core.motion.grasp_reflex import hand_closure
@@ -252,6 +253,7 @@ async def phase2_trial(cell: TrialCell, trial, grasp, config,
 # --- the in-process cell -------------------------------------------------------------------
 
 _SELF_FILTERS: dict = {}
+_KINEMATICS: dict = {}
 
 
 def _self_filter(sim_config: SimCellConfig, config: SelfFilterConfig) -> RobotSelfFilter:
@@ -263,6 +265,15 @@ def _self_filter(sim_config: SimCellConfig, config: SelfFilterConfig) -> RobotSe
     return _SELF_FILTERS[key]
 
 
+def _kinematics(sim_config: SimCellConfig) -> ArmKinematics:
+    """One arm model per worker process and cell description, shared by its trials' cells
+    (each resets and reseeds it)."""
+    key = repr(sim_config)
+    if key not in _KINEMATICS:
+        _KINEMATICS[key] = ArmKinematics.from_sim_config(sim_config)
+    return _KINEMATICS[key]
+
+
 class SimTrialCell:
     """A fresh PyBullet cell for one trial, driven in-process by the motion and perception
     cores (the batch mode). Use as a context manager."""
@@ -272,7 +283,8 @@ class SimTrialCell:
         self.config = config
         self.motion = motion_config or MotionConfig()
         self.extractor = RangeFeatureExtractor(perception_config)
-        self.cell = SimCell(sim_config, seed=trial.seed)
+        sim_config = sim_config or SimCellConfig()
+        self.cell = SimCell(sim_config, seed=trial.seed, kinematics=_kinematics(sim_config))
         self.object_spot = tuple(self.cell.config.object_spot)
         self.self_filter = (_self_filter(self.cell.config, SelfFilterConfig())
                             if config.self_filter else None)

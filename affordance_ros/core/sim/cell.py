@@ -85,9 +85,13 @@ class SimCell(PyBulletClientOwner):
     Args:
         config: geometry/physics/camera constants (defaults = config/sim_cell.yaml).
         seed: seeds every random choice (objects, camera noise, IK restarts).
+        kinematics: an ArmKinematics of this config's cell URDF to use (reset to a fresh
+            model's state and reseeded) instead of loading one; the caller keeps owning it.
+            A batch that builds a cell per trial saves a PyBullet client and a URDF load.
     """
 
-    def __init__(self, config: SimCellConfig | None = None, seed: int = 0):
+    def __init__(self, config: SimCellConfig | None = None, seed: int = 0,
+                 kinematics: ArmKinematics | None = None):
         self.config = config or SimCellConfig()
         cfg = self.config
         self.seed = int(seed)
@@ -106,9 +110,12 @@ class SimCell(PyBulletClientOwner):
 
         self._connect()
 
-        self.kinematics = ArmKinematics(cell_path, ARM_JOINT_NAMES, PALM_FRAME,
-                                        rest_pose=cfg.arm.rest_pose,
-                                        rng=np.random.default_rng([self.seed, 2]))
+        self._owns_kinematics = kinematics is None
+        if kinematics is None:
+            kinematics = ArmKinematics(cell_path, ARM_JOINT_NAMES, PALM_FRAME,
+                                       rest_pose=cfg.arm.rest_pose)
+        kinematics.reset_state(np.random.default_rng([self.seed, 2]))
+        self.kinematics = kinematics
         c = self.client
         p.setPhysicsEngineParameter(
             fixedTimeStep=cfg.physics.timestep,
@@ -205,7 +212,7 @@ class SimCell(PyBulletClientOwner):
     # ------------------------------------------------------------------ lifecycle
     def _release(self) -> None:
         """After the cell's client: the kinematics' client and the generated URDFs."""
-        if hasattr(self, "kinematics"):
+        if hasattr(self, "kinematics") and self._owns_kinematics:
             self.kinematics.close()
         shutil.rmtree(self._tmpdir, ignore_errors=True)
 
