@@ -101,6 +101,7 @@ class SimCell(PyBulletClientOwner):
         self._objects: dict[int, _ObjectRecord] = {}
         self._objects_version = 0  # bumped when objects come or go (contact cache key)
         self._contacts_cache = None
+        self._trajectory_specs: dict[tuple, tuple] = {}  # joint names -> arm motor settings
 
         self._tmpdir = tempfile.mkdtemp(prefix="affordance_cell_")
         cell_path = Path(self._tmpdir) / "cell.urdf"
@@ -247,7 +248,7 @@ class SimCell(PyBulletClientOwner):
             if self._follower is not None:
                 t_next = (self._step_count + 1) * self.timestep
                 q, v = self._follower.sample(t_next)
-                self._apply_targets(self._follower.joint_names, q, v, None, None)
+                self._apply_trajectory_targets(self._follower.joint_names, q, v)
                 if self._follower.done(t_next):
                     self._follower = None
             self._step_hand_ramp()
@@ -364,6 +365,28 @@ class SimCell(PyBulletClientOwner):
                 maxVelocity=mv, physicsClientId=self.client,
             )
 
+    def _apply_trajectory_targets(self, names, positions, velocities) -> None:
+        """_apply_targets(names, positions, velocities, None, None) of a trajectory's point,
+        every step: for arm joints only, their motor settings are looked up once per joint
+        list."""
+        key = tuple(names)
+        spec = self._trajectory_specs.get(key)
+        if spec is None:
+            spec = () if any(n in self._hand_slot for n in key) else tuple(
+                (self._joint_index[n], self.joint_limits[n].effort,
+                 self.joint_limits[n].velocity) for n in key)
+            self._trajectory_specs[key] = spec
+        if not spec:
+            self._apply_targets(list(names), positions, velocities, None, None)
+            return
+        arm, robot, client = self.config.arm, self.robot, self.client
+        control, mode = p.setJointMotorControl2, p.POSITION_CONTROL
+        for (j, effort, vmax), qj, vj in zip(spec, np.asarray(positions, float).tolist(),
+                                             np.asarray(velocities, float).tolist()):
+            control(robot, j, mode, targetPosition=qj, targetVelocity=vj, force=effort,
+                    positionGain=arm.position_gain, velocityGain=arm.velocity_gain,
+                    maxVelocity=vmax, physicsClientId=client)
+
     def _step_hand_ramp(self) -> None:
         """Move the hand's position setpoints towards their goals at the commanded speed.
 
@@ -406,15 +429,20 @@ class SimCell(PyBulletClientOwner):
         if touching:
             q = None
             palm_normal = quaternion_to_matrix(self.palm_pose()[1])[:, 2]
+            # one row per contact: its hand link, object body and normal (from the object at
+            # the link: the push on the object is along -n)
+            links_of = [li for li, contacts in touching.items() for _ in contacts]
+            bodies = np.array([b for contacts in touching.values() for b, _ in contacts])
+            normals = np.array([n for contacts in touching.values() for _, n in contacts])
+            push = -(normals @ palm_normal)
+            # contacts on the same object from opposite sides
+            opposite = (bodies[:, None] == bodies[None, :]) & \
+                (normals @ normals.T < -_OPPOSED)
             for s, links in enumerate(self._links_moved_by):
-                mine = [(b, n) for li in links for b, n in touching.get(li, ())]
-                # contact normals point from the object at the link: the push is along -n
-                if not mine or max(-float(np.dot(n, palm_normal)) for _, n in mine) \
-                        <= _PUSH_AWAY:
+                mine = np.fromiter((li in links for li in links_of), bool, len(links_of))
+                if not mine.any() or push[mine].max() <= _PUSH_AWAY:
                     continue
-                if any(float(np.dot(n, m)) < -_OPPOSED
-                       for li, contacts in touching.items() if li not in links
-                       for b2, m in contacts for b, n in mine if b2 == b):
+                if opposite[np.ix_(mine, ~mine)].any():  # by a link this joint does not move
                     if not np.isnan(self._hand_freeze[s]):
                         self._hand_freeze[s] = np.nan  # opposed: squeeze
                         self._hand_ramping = True
