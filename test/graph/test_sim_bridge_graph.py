@@ -134,7 +134,9 @@ def test_commands_services_and_bad_input(launch, probe):
               if np.abs(np.array(m.position[:7]) - rest).max() > 0.01]
     at_target = [stamp(m.header.stamp) for m in joints
                  if np.abs(np.array(m.position[:7]) - target).max() < 0.01]
-    assert 0.9 < at_target[0] - moving[0] < 1.6  # took about the commanded 1 s of sim time
+    # took about the commanded 1 s of sim time: from leaving the start by 0.01 rad to within
+    # 0.01 rad of the target (the follower's first and last 0.05 s barely move it)
+    assert 0.8 < at_target[0] - moving[0] < 1.6
 
     # --- hand commands close the fingers
     fist = [0.0] + [0.8] * 15
