@@ -101,7 +101,6 @@ class SimCell(PyBulletClientOwner):
         self._objects: dict[int, _ObjectRecord] = {}
         self._objects_version = 0  # bumped when objects come or go (contact cache key)
         self._contacts_cache = None
-        self._trajectory_specs: dict[tuple, tuple] = {}  # joint names -> arm motor settings
 
         self._tmpdir = tempfile.mkdtemp(prefix="affordance_cell_")
         cell_path = Path(self._tmpdir) / "cell.urdf"
@@ -248,7 +247,7 @@ class SimCell(PyBulletClientOwner):
             if self._follower is not None:
                 t_next = (self._step_count + 1) * self.timestep
                 q, v = self._follower.sample(t_next)
-                self._apply_trajectory_targets(self._follower.joint_names, q, v)
+                self._apply_targets(self._follower.joint_names, q, v, None, None)
                 if self._follower.done(t_next):
                     self._follower = None
             self._step_hand_ramp()
@@ -364,28 +363,6 @@ class SimCell(PyBulletClientOwner):
                 velocityGain=hand.velocity_gain if is_hand else arm.velocity_gain,
                 maxVelocity=mv, physicsClientId=self.client,
             )
-
-    def _apply_trajectory_targets(self, names, positions, velocities) -> None:
-        """_apply_targets(names, positions, velocities, None, None) of a trajectory's point,
-        every step: for arm joints only, their motor settings are looked up once per joint
-        list."""
-        key = tuple(names)
-        spec = self._trajectory_specs.get(key)
-        if spec is None:
-            spec = () if any(n in self._hand_slot for n in key) else tuple(
-                (self._joint_index[n], self.joint_limits[n].effort,
-                 self.joint_limits[n].velocity) for n in key)
-            self._trajectory_specs[key] = spec
-        if not spec:
-            self._apply_targets(list(names), positions, velocities, None, None)
-            return
-        arm, robot, client = self.config.arm, self.robot, self.client
-        control, mode = p.setJointMotorControl2, p.POSITION_CONTROL
-        for (j, effort, vmax), qj, vj in zip(spec, np.asarray(positions, float).tolist(),
-                                             np.asarray(velocities, float).tolist()):
-            control(robot, j, mode, targetPosition=qj, targetVelocity=vj, force=effort,
-                    positionGain=arm.position_gain, velocityGain=arm.velocity_gain,
-                    maxVelocity=vmax, physicsClientId=client)
 
     def _step_hand_ramp(self) -> None:
         """Move the hand's position setpoints towards their goals at the commanded speed.
