@@ -19,6 +19,7 @@ affordance_learner:
       check_max_samples: 1000 # stratified subsample for the predictability checks
       check_C: 10.0
       min_category_size: 10
+      discard: worst          # upper level: drop the least predictable combination a round (or: all)
       ignore_vanished: true   # position/shape effects of a vanished object: one "absent" group
       n_train: 2200           # paper: 2200 train / 600 test, balanced
       n_test: 600

@@ -6,7 +6,7 @@ many runs a combination of that name passed the one-vs-rest check, and, for the 
 that name the check found most predictable, its instances and balanced accuracy over the runs.
 
     python scripts/category_stability.py output/benchmark_phase2/seed_*/relations.jsonl \\
-        [--check-seeds 10] [--channels visibility tactile position]
+        [--check-seeds 10] [--channels visibility tactile position] [--discard all]
 
 A category kept in few runs, with accuracies around the threshold, is one the data holds but
 cannot predict reliably from (f0, alpha): whether a run shows it is the luck of the check's
@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 
 def main(argv=None) -> int:
     from affordance_ros.core.phase2.dataset import read_relations
+    from affordance_ros.core.phase2.effects import DISCARD_RULES
     from affordance_ros.core.phase2.features import CHANNEL_ORDER
     from affordance_ros.core.phase2.learning import (
         LearningConfig,
@@ -40,19 +41,22 @@ def main(argv=None) -> int:
     ap.add_argument("datasets", nargs="+", help="Phase II relations.jsonl files")
     ap.add_argument("--check-seeds", type=int, default=10, help="Algorithm 2 runs per dataset")
     ap.add_argument("--channels", nargs="+", default=list(CHANNEL_ORDER))
+    ap.add_argument("--discard", choices=DISCARD_RULES, default=LearningConfig().discard,
+                    help="the upper level's rule (learning.discard)")
     args = ap.parse_args(argv)
     if args.check_seeds < 1:
         ap.error("--check-seeds must be >= 1")
     base = LearningConfig()
     print(f"accuracy threshold {base.accuracy_threshold}, {args.check_seeds} runs per dataset, "
-          f"channels {' '.join(args.channels)}\n")
+          f"channels {' '.join(args.channels)}, discard {args.discard}\n")
     print("| dataset | suggested name | kept in runs | members (median) | "
           "check bal. acc. min / median / max |")
     print("|---|---|---|---|---|")
     for path in args.datasets:
         ds = read_relations(path)
         seed = int(ds.header.get("config", {}).get("phase2", {}).get("seed", 0))
-        cfg = dataclasses.replace(base, seed=seed, channels=tuple(args.channels))
+        cfg = dataclasses.replace(base, seed=seed, channels=tuple(args.channels),
+                                  discard=args.discard)
         x = predictor_inputs(ds)
         kept = collections.Counter()
         members = collections.defaultdict(list)

@@ -281,3 +281,31 @@ def test_a_discarded_combination_keeps_its_suggested_name(tmp_path):
     # and the kept ones are the categories, with the same names (before any "(2)" suffix)
     kept = sorted(cmb.label for cmb in cl.combinations_ if cmb.kept)
     assert kept == sorted(re.sub(r" \(\d+\)$", "", c.label) for c in cl.categories_)
+
+
+def test_the_upper_level_discards_the_least_predictable_combination_first():
+    """Grasped and palm-only touches look alike before the grasp (their inputs come from one
+    distribution), pushed ones do not. In the first round both alike combinations fail
+    one-vs-rest; discarding both ("all") leaves one category, nothing to predict. Discarding
+    the worse one ("worst") and checking again keeps the other beside pushed."""
+    rng = np.random.default_rng(0)
+    alike = rng.normal(0.0, 1.0, (600, 4))
+    pushed = rng.normal(4.0, 1.0, (150, 4))
+    xs = np.vstack([alike, pushed])
+    codes = np.array([(0, 0)] * 300 + [(1, 0)] * 300 + [(1, 1)] * 150)
+
+    def combine(discard):
+        cl = ChannelEffectClustering(discard=discard, random_state=0)
+        return cl._combine(codes, xs, np.random.RandomState(0))
+
+    every = combine("all")
+    assert [c for c, (_, _, kept) in every.items() if kept] == [(1, 1)]
+    assert every[(0, 0)][1] < 0.75 and every[(1, 0)][1] < 0.75  # both failed in one round
+    worst = combine("worst")
+    kept = sorted(c for c, (_, _, k) in worst.items() if k)
+    assert len(kept) == 2 and (1, 1) in kept
+    assert all(worst[c][1] >= 0.9 for c in kept)  # alone beside pushed: predictable
+    dropped = [c for c, (_, _, k) in worst.items() if not k]
+    assert len(dropped) == 1 and dropped[0] in ((0, 0), (1, 0))
+    with pytest.raises(ValueError, match="discard must be one of"):
+        LearningConfig(discard="some")

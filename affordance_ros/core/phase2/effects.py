@@ -24,7 +24,11 @@ is just -f0, which would split the vanished instances again by their initial siz
 Upper level: every instance gets the tuple of its accepted channels' clusters (Cartesian
 product); combinations with fewer than `min_category_size` members are discarded, the others
 are checked one-vs-rest; unpredictable ones are discarded with their instances, and the check is
-repeated on what is left until every remaining combination passes.
+repeated on what is left until every remaining combination passes. With `discard` "worst"
+(default) each round discards only the least predictable combination: an unpredictable one
+drags down the one-vs-rest accuracy of the combinations it resembles, so discarding every
+failing one at once ("all") can take a predictable category with it (measured: grasped 0.78
+beside an unpredictable palm-only touch 0.71 in one round, 0.96 once that one is gone).
 
 Accuracy measure: **balanced accuracy** (mean per-class recall). A category of 5 % of the data
 would reach 95 % plain accuracy by never being predicted; balanced accuracy gives that 50 %.
@@ -59,6 +63,8 @@ from affordance_ros.core.phase2.xmeans import XMeans
 
 # Channels that describe the object itself: undefined once it is out of sight.
 MEASURED_ON_OBJECT = ("position", "shape")
+# The upper level's rounds discard the least predictable failing combination, or all of them.
+DISCARD_RULES = ("worst", "all")
 
 
 @dataclass(frozen=True)
@@ -210,8 +216,8 @@ class ChannelEffectClustering(BaseEstimator):
     def __init__(self, channels=CHANNEL_ORDER, k_max: int = 5, n_opt: int = 5,
                  accuracy_threshold: float = 0.75, check_folds: int = 3,
                  check_max_samples: int = 1000, check_C: float = 10.0,
-                 min_category_size: int = 10, ignore_vanished: bool = True,
-                 standardize_channels=("shape",),
+                 min_category_size: int = 10, discard: str = "worst",
+                 ignore_vanished: bool = True, standardize_channels=("shape",),
                  label_rules: LabelRules | None = None, n_jobs=None, random_state=None):
         self.channels = channels
         self.k_max = k_max
@@ -221,6 +227,7 @@ class ChannelEffectClustering(BaseEstimator):
         self.check_max_samples = check_max_samples
         self.check_C = check_C
         self.min_category_size = min_category_size
+        self.discard = discard
         self.ignore_vanished = ignore_vanished
         self.standardize_channels = standardize_channels
         self.label_rules = label_rules
@@ -302,6 +309,8 @@ class ChannelEffectClustering(BaseEstimator):
                              f"{eff.shape}")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(eff))):
             raise ValueError("X and effects must be finite")
+        if self.discard not in DISCARD_RULES:
+            raise ValueError(f"discard must be one of {DISCARD_RULES}, not {self.discard!r}")
         unknown = [c for c in self.channels if c not in CHANNELS]
         if unknown:
             raise ValueError(f"unknown channels {unknown}; known: {list(CHANNELS)}")
@@ -324,35 +333,8 @@ class ChannelEffectClustering(BaseEstimator):
             codes = np.stack([ch.labels for ch in accepted], 1)
         else:
             codes = np.zeros((n, 0), int)
-        alive = np.ones(n, bool)
         self.combinations_ = []
-        status = {}  # combo tuple -> (count, accuracy, kept)
-        while True:
-            combos = sorted({tuple(c) for c in codes[alive]})
-            changed = False
-            for combo in combos:
-                members = alive & np.all(codes == combo, 1)
-                if members.sum() < self.min_category_size:
-                    status[combo] = (int(members.sum()), float("nan"), False)
-                    alive &= ~members
-                    changed = True
-            combos = sorted({tuple(c) for c in codes[alive]})
-            if len(combos) > 1:
-                y = np.array([combos.index(tuple(c)) for c in codes[alive]])
-                xa = xs[alive]
-                ovr = self._one_vs_rest(xa, y, rng)
-                for combo, acc in zip(combos, ovr):
-                    kept = acc >= self.accuracy_threshold
-                    status[combo] = (int(np.sum(y == combos.index(combo))), acc, kept)
-                failed = [combo for combo, acc in zip(combos, ovr)
-                          if acc < self.accuracy_threshold]
-                for combo in failed:
-                    alive &= ~np.all(codes == combo, 1)
-                changed |= bool(failed)
-            elif combos:
-                status[combos[0]] = (int(alive.sum()), float("nan"), True)
-            if not changed:
-                break
+        status = self._combine(codes, xs, rng)
         names = [ch.name for ch in accepted]
         rules = self.label_rules or LabelRules()
         self.labels_ = np.full(n, -1, int)
@@ -374,6 +356,41 @@ class ChannelEffectClustering(BaseEstimator):
                 dict(zip(names, map(int, combo))), float(acc)))
         _unique_labels(self.categories_)
         return self
+
+    def _combine(self, codes, xs, rng) -> dict:
+        """The upper level's rounds on the instances' channel-cluster codes ((n, channels)):
+        combination tuple -> (member count, one-vs-rest accuracy, kept)."""
+        alive = np.ones(len(codes), bool)
+        status = {}
+        while True:
+            combos = sorted({tuple(c) for c in codes[alive]})
+            changed = False
+            for combo in combos:
+                members = alive & np.all(codes == combo, 1)
+                if members.sum() < self.min_category_size:
+                    status[combo] = (int(members.sum()), float("nan"), False)
+                    alive &= ~members
+                    changed = True
+            combos = sorted({tuple(c) for c in codes[alive]})
+            if len(combos) > 1:
+                y = np.array([combos.index(tuple(c)) for c in codes[alive]])
+                xa = xs[alive]
+                ovr = self._one_vs_rest(xa, y, rng)
+                for combo, acc in zip(combos, ovr):
+                    kept = acc >= self.accuracy_threshold
+                    status[combo] = (int(np.sum(y == combos.index(combo))), acc, kept)
+                failed = [combo for combo, acc in zip(combos, ovr)
+                          if acc < self.accuracy_threshold]
+                if self.discard == "worst" and failed:
+                    failed = [min(failed, key=lambda c: ovr[combos.index(c)])]
+                for combo in failed:
+                    alive &= ~np.all(codes == combo, 1)
+                changed |= bool(failed)
+            elif combos:
+                status[combos[0]] = (int(alive.sum()), float("nan"), True)
+            if not changed:
+                break
+        return status
 
     def assign(self, effects) -> np.ndarray:
         """Category id of new effect vectors (nearest cluster per accepted channel), -1 for a

@@ -30,6 +30,7 @@ from sklearn.metrics import accuracy_score, balanced_accuracy_score, confusion_m
 from affordance_ros.core.common.config import setting
 from affordance_ros.core.phase2.dataset import SHAPES, RelationDataset
 from affordance_ros.core.phase2.effects import (
+    DISCARD_RULES,
     ChannelEffectClustering,
     LabelRules,
     channel_table_rows,
@@ -58,6 +59,8 @@ class LearningConfig:
                                      "checks", lo=1)
     check_C: float = setting(10.0, "SVM C of the predictability checks", lo=0.0)
     min_category_size: int = setting(10, "smaller effect categories are discarded", lo=0)
+    discard: str = setting("worst", "upper level: each check round discards the least "
+                           "predictable failing combination (worst) or every failing one (all)")
     ignore_vanished: bool = setting(True, "position/shape effects of a vanished object form "
                                     "one 'absent' group")
     # effect predictor
@@ -102,6 +105,8 @@ class LearningConfig:
             raise ValueError("accuracy_threshold must be in (0, 1]")
         if self.k_max < 1 or self.n_opt < 1 or self.n_test < 0 or self.n_train < 2:
             raise ValueError("k_max, n_opt >= 1, n_test >= 0, n_train >= 2 required")
+        if self.discard not in DISCARD_RULES:
+            raise ValueError(f"discard must be one of {DISCARD_RULES}, not {self.discard!r}")
         if self.resplits < 0:
             raise ValueError("resplits must be >= 0")
 
@@ -146,8 +151,8 @@ def make_clustering(cfg: LearningConfig, random_state: int | None = None
         channels=cfg.channels, k_max=cfg.k_max, n_opt=cfg.n_opt,
         accuracy_threshold=cfg.accuracy_threshold, check_folds=cfg.check_folds,
         check_max_samples=cfg.check_max_samples, check_C=cfg.check_C,
-        min_category_size=cfg.min_category_size, ignore_vanished=cfg.ignore_vanished,
-        label_rules=cfg.label_rules(),
+        min_category_size=cfg.min_category_size, discard=cfg.discard,
+        ignore_vanished=cfg.ignore_vanished, label_rules=cfg.label_rules(),
         random_state=cfg.seed if random_state is None else random_state)
 
 
