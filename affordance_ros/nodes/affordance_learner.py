@@ -48,6 +48,7 @@ from affordance_ros.core.phase2.learning import (
     LearningError,
     learn_affordances,
     resplit_note,
+    write_clustering_tables,
     write_reports,
 )
 from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
@@ -189,6 +190,14 @@ class AffordanceLearner(Node):
         except (LearningError, DatasetError, OSError, ValueError) as exc:
             response.success = False
             response.message = f"training failed: {exc}"
+            clustering = getattr(exc, "clustering", None)
+            if clustering is not None and self.report_dir:  # Table II / III say why
+                try:
+                    write_clustering_tables(clustering, self.learning, self.report_dir,
+                                            str(exc))
+                    response.message += f" (Table II / III in {self.report_dir})"
+                except OSError as write_exc:
+                    response.message += f"; its tables could not be written: {write_exc}"
             self.get_logger().error(response.message)
             return response
         self.set_model(result.model, f"trained on {len(data)} instances from {source}")

@@ -32,8 +32,10 @@ from affordance_ros.core.phase2.exploration import (
 )
 from affordance_ros.core.phase2.learning import (
     LearningConfig,
+    LearningError,
     learn_affordances,
     resplit_summary,
+    write_clustering_tables,
     write_reports,
 )
 from affordance_ros.tools.batch_args import add_batch_arguments
@@ -62,7 +64,14 @@ def learn(dataset: Path, out: Path, seed: int = 0, n_jobs: int = 2, **config) ->
     data = read_relations(dataset)
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    result = learn_affordances(data, LearningConfig(seed=seed, n_jobs=n_jobs, **config))
+    cfg = LearningConfig(seed=seed, n_jobs=n_jobs, **config)
+    try:
+        result = learn_affordances(data, cfg)
+    except LearningError as exc:
+        if exc.clustering is not None:  # Table II / III say why
+            write_clustering_tables(exc.clustering, cfg, out, str(exc))
+            raise LearningError(f"{exc} (Table II / III in {out})", exc.clustering) from exc
+        raise
     elapsed = time.perf_counter() - t0
     result.model.save(out / "model.npz")
     paths = write_reports(result, out)
@@ -111,7 +120,6 @@ def main(argv=None) -> int:
                     print(f"effect predictor ({ev.name} features): balanced test accuracy "
                           f"{ev.test_balanced_accuracy:.3f}")
             if r.resplits:
-
                 print(resplit_summary(r.resplits, len(r.test_index)).replace("**", ""))
     except (ValueError, OSError, BackendError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -12,6 +12,7 @@ from affordance_ros.core.phase2.learning import (
     LearningConfig,
     LearningError,
     learn_affordances,
+    write_clustering_tables,
     write_reports,
 )
 from affordance_ros.core.phase2.model import EffectModel, ModelFormatError, ModelInputError
@@ -224,7 +225,7 @@ def test_suggested_names_from_prototypes():
     assert describe_effect(q) == "disappeared"
 
 
-def test_structureless_effects_give_no_categories():
+def test_structureless_effects_give_no_categories(tmp_path):
     rng = np.random.default_rng(0)
     x = rng.standard_normal((300, 33))
     eff = np.zeros((300, 32))
@@ -232,9 +233,15 @@ def test_structureless_effects_give_no_categories():
     cl = ChannelEffectClustering(n_opt=2, random_state=0).fit(x, eff)
     assert all(not ch.accepted and ch.k == 1 for ch in cl.channels_)
     assert len(cl.categories_) == 1 and cl.categories_[0].label == "no change"
-    with pytest.raises(LearningError, match="1 predictable effect category"):
-        learn_affordances(generate_dataset(200, seed=1), LearningConfig(accuracy_threshold=1.0,
-                                                                        n_opt=1))
+    cfg = LearningConfig(accuracy_threshold=1.0, n_opt=1)
+    with pytest.raises(LearningError, match="1 predictable effect category") as failed:
+        learn_affordances(generate_dataset(200, seed=1), cfg)
+    # what it found is still there to be read: Table II says why nothing was accepted
+    paths = write_clustering_tables(failed.value.clustering, cfg, tmp_path, str(failed.value))
+    table2 = paths["table2"].read_text()
+    assert "| tactile |" in table2 and "| no |" in table2 and "| yes |" not in table2
+    summary = paths["summary"].read_text()
+    assert "no predictor" in summary and "1 predictable effect category" in summary
 
 
 def test_saved_model_assigns_effects_like_the_fitted_clustering(learned, tmp_path):

@@ -166,3 +166,25 @@ def test_loads_model_file_and_survives_a_corrupt_one(launch, probe, dataset, tmp
     assert res.success
     assert res.category_id == result.model.predict(ds.features_before[5], ds.alpha[5]).category_id
     node.assert_alive()
+
+
+def test_a_training_without_categories_fails_with_its_tables(launch, probe, share_dir,
+                                                             dataset, tmp_path):
+    """~/train on data where Algorithm 2 accepts nothing (a bar no check can pass) answers
+    failure and says why in Table II / III, and the learner keeps serving."""
+    from std_srvs.srv import Trigger
+
+    _, path = dataset
+    node = launch("affordance_learner", params_files=[share_dir / "config/affordance_learner.yaml"],
+                  parameters={"dataset_path": str(path), "report_dir": str(tmp_path / "reports"),
+                              **LEARNING, "learning.accuracy_threshold": 1.0})
+    train = probe.node.create_client(Trigger, "/affordance_learner/train")
+    res = probe.call(train, Trigger.Request(), timeout=120.0)
+    assert not res.success
+    assert "1 predictable effect category" in res.message, res.message
+    assert f"Table II / III in {tmp_path / 'reports'}" in res.message
+    table2 = (tmp_path / "reports" / "table2_channels.md").read_text()
+    assert "| yes |" not in table2 and "| tactile |" in table2
+    assert "no predictor" in (tmp_path / "reports" / "summary.md").read_text()
+    assert not (tmp_path / "reports" / "confusion_matrix.md").exists()
+    node.assert_alive()

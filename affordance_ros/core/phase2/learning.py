@@ -116,7 +116,12 @@ class LearningConfig:
 
 
 class LearningError(ValueError):
-    """The data cannot give a model (e.g. fewer than two predictable categories)."""
+    """The data cannot give a model (e.g. fewer than two predictable categories). `clustering`:
+    Algorithm 2's fitted result when it ran (its Table II / III say why)."""
+
+    def __init__(self, message: str, clustering: ChannelEffectClustering | None = None):
+        super().__init__(message)
+        self.clustering = clustering
 
 
 @dataclass
@@ -240,7 +245,7 @@ def learn_affordances(dataset: RelationDataset, config: LearningConfig | None = 
         raise LearningError(
             f"Algorithm 2 found {m} predictable effect categor{'y' if m == 1 else 'ies'} "
             f"(accepted channels: {clustering.accepted_channels_ or 'none'}): nothing to "
-            f"predict")
+            f"predict", clustering)
     train, test = balanced_split(y, cfg.n_train, cfg.n_test, cfg.balance, rng)
     class_weight = "balanced" if cfg.balance == "class_weight" else None
 
@@ -383,21 +388,13 @@ def _write_table(path_md: Path, path_csv: Path, header: list[str], rows: list[li
     return text
 
 
-def write_reports(result: LearningResult, out_dir: str | Path) -> dict[str, Path]:
-    """Table II / Table III / confusion matrix (Markdown + CSV), Figure 6 and confusion PNGs,
-    and summary.md with everything and the timings. Returns name -> path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
+def _clustering_tables(cl: ChannelEffectClustering, config: LearningConfig, out: Path
+                       ) -> tuple[dict[str, Path], str, str]:
+    """Table II and Table III (Markdown + CSV) of a fitted Algorithm 2: (paths, Table II text,
+    Table III text with the discarded combinations)."""
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
-    rules = result.config.label_rules()
-    cl = result.clustering
-    labels = [c.label for c in cl.categories_]
-
+    rules = config.label_rules()
     rows = []
     for r in channel_table_rows(cl, rules):
         rows.append([r["channel"], r["k_max"], r["k"], r["runs_k"],
@@ -426,6 +423,33 @@ def write_reports(result: LearningResult, out_dir: str | Path) -> dict[str, Path
         f"({cmb.label}: {combination_names(cmb.clusters)}: {cmb.member_count} instances, "
         f"bal. acc. {_fmt(cmb.accuracy)})" for cmb in dropped) or "none") + "\n"
     paths["table3"] = out / "table3_categories.md"
+    return paths, t2, t3
+
+
+def write_clustering_tables(cl: ChannelEffectClustering, config: LearningConfig,
+                            out_dir: str | Path, reason: str = "") -> dict[str, Path]:
+    """Table II / III and a summary.md of them alone: what a learning stage that found too
+    few categories to learn from (`reason`) leaves to look at. Returns name -> path."""
+    out = Path(out_dir)
+    paths, t2, t3 = _clustering_tables(cl, config, out)
+    text = "# Phase II effect categories: no predictor\n\n" + \
+        (f"{reason}\n\n" if reason else "") + t2 + "\n" + t3
+    (out / "summary.md").write_text(text)
+    paths["summary"] = out / "summary.md"
+    return paths
+
+
+def write_reports(result: LearningResult, out_dir: str | Path) -> dict[str, Path]:
+    """Table II / Table III / confusion matrix (Markdown + CSV), Figure 6 and confusion PNGs,
+    and summary.md with everything and the timings. Returns name -> path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    paths, t2, t3 = _clustering_tables(result.clustering, result.config, out)
+    labels = [c.label for c in result.clustering.categories_]
 
     cm = result.computed.confusion
     rows = [[f"{i} {labels[i]}", *cm[i].tolist()] for i in range(len(labels))]
