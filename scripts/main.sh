@@ -2,7 +2,7 @@
 # The main job: the whole developmental pipeline in simulation, through the node graph
 # (affordance_ros/tools/pipeline.py): Phase I -> primitives -> Phase II -> effect categories ->
 # predictor -> live /predict_effect checks -> report, the session recorded to MCAP.
-#   scripts/main.sh            default preset, about 20 minutes, output/default/
+#   scripts/main.sh            default preset, about 15 minutes, output/default/
 #   scripts/main.sh --quick    about 12 minutes, output/quick/
 #   scripts/main.sh --paper    the paper's sizes (mostly batch mode), about an hour
 # Runs scripts/setup.sh first (quick when already done), its progress on the console and in
