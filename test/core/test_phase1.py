@@ -229,3 +229,42 @@ def test_batch_phase1_discovers_the_table_i_signatures(phase1_batch_run):
     assert ("off", "on", "towards_object") in clenched  # drag (pushing the object)
     assert ("off", "off", "towards_self") in clenched  # move-hand
     assert not any(p.hand_state == "clenched" and p.label == "grasp" for p in prims)
+
+
+@pytest.mark.sim
+def test_a_teleported_prepare_gives_the_executions_of_the_full_trial(kinematics):
+    """teleport_prepare (batch mode) skips the ~2.45 s move to the swing's start pose: the
+    same seeded trials then feel the same touches (a brief extra or missing bounce at most),
+    end in the same touch state with the object where the full trial left it, and trigger
+    or disable the reflex in the same trials at the same moments of the swing. A disabled
+    reflex's moment comes from the one plan the trial executes."""
+    from affordance_ros.core.motion.config import MotionConfig
+    from affordance_ros.core.motion.swing_hand import plan_swing_hand
+    from affordance_ros.core.phase1.exploration import run_isolated_trial
+
+    full_cfg = Phase1Config(seed=0)
+    fast_cfg = Phase1Config(seed=0, teleport_prepare=True)
+    specs = trial_specs(full_cfg)
+    specs = specs[:4] + [s for s in specs if s.hand_state == "clenched"][:4]
+    assert any(s.disable_reflex for s in specs) and any(not s.disable_reflex for s in specs)
+    same_segments = 0
+    for spec in specs:
+        full = run_isolated_trial(spec, config=full_cfg)
+        fast = run_isolated_trial(spec, config=fast_cfg)
+        a, b = full["outcome"], fast["outcome"]
+        same_segments += a["touch_segments"] == b["touch_segments"]
+        assert a["touch_segments"][-1] == b["touch_segments"][-1]
+        assert a["object_status"] == b["object_status"]
+        np.testing.assert_allclose(a["object_displacement"], b["object_displacement"],
+                                   atol=0.02)
+        plan = plan_swing_hand(kinematics, spec.speed, spec.alpha,
+                               spec.hand_state == "clenched", config=MotionConfig())
+        prepare = plan.phase("reach").start  # what the teleported trial leaves out
+        for key in ("reflex_triggered_at", "reflex_disabled_at"):
+            assert (a[key] is None) == (b[key] is None), (spec, key)
+            if a[key] is not None:
+                assert a[key] - b[key] == pytest.approx(prepare, abs=0.01)
+        if spec.disable_reflex and spec.hand_state == "open":  # a fist has no reflex
+            assert a["reflex_disabled_at"] == pytest.approx(  # within one physics step
+                swing_disable_time(plan.phases, spec.disable_fraction), abs=1 / 240 + 1e-9)
+    assert same_segments >= 6, same_segments

@@ -19,6 +19,7 @@ import numpy as np
 
 from affordance_ros.core.cell.hand import HAND_JOINT_NAMES, NUM_TACTILE_ZONES
 from affordance_ros.core.motion.config import MotionConfig
+from affordance_ros.core.motion.goals import swing_disable_time
 from affordance_ros.core.motion.grasp_reflex import GraspReflex, hand_closure
 from affordance_ros.core.motion.primitives import plan_primitive
 from affordance_ros.core.motion.swing_hand import SwingHandPlan, plan_swing_hand
@@ -247,6 +248,7 @@ def reset_with_trial_object(cell, obj: TrialObject, seed: int, jitter: float,
 def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: bool = False,
                          reflex_disable_time: float = -1.0,
                          reflex_disable_phase: tuple[str, float] | None = None,
+                         reflex_disable_fraction: float | None = None,
                          config: MotionConfig | None = None, seed: int = 0,
                          jitter: float = 0.005, yaw_jitter: float = 0.05,
                          obj: TrialObject = DEFAULT_TRIAL_OBJECT,
@@ -255,7 +257,9 @@ def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: 
     a start pose jittered by `seed` (x, y uniform in +-jitter [m], yaw in +-yaw_jitter [rad]),
     plan towards the nominal spot (the jitter stands for perception error), let the object
     settle, execute. `reflex_disable_phase=("withdraw", 0.5)` disables the reflex half-way
-    through that phase (overrides reflex_disable_time). The hand is set to the plan's initial
+    through that phase, `reflex_disable_fraction` at that fraction of the swing proper (reach
+    start .. withdraw end, core.motion.goals.swing_disable_time; < 0 never); either overrides
+    reflex_disable_time. The hand is set to the plan's initial
     posture (open / fist) in free space; with config.prepare_duration == 0 the arm is also
     teleported to the swing's start pose."""
     cfg = config or MotionConfig()
@@ -267,6 +271,9 @@ def run_swing_hand_trial(cell, speed: float, alpha: float = 0.0, hand_clenched: 
         ph = plan.phase(name)
         plan = dataclasses.replace(plan,
                                    reflex_disable_time=ph.start + float(fraction) * ph.duration)
+    elif reflex_disable_fraction is not None:
+        plan = dataclasses.replace(plan, reflex_disable_time=swing_disable_time(
+            plan.phases, float(reflex_disable_fraction)))
     if cfg.prepare_duration == 0:
         cell.set_arm_configuration(plan.start_configuration)
     # The execution starts with the plan's hand (open or fist), set in free space.

@@ -13,6 +13,7 @@ direction, raw / convolved / binary touch, touch state, reflex state), to a JSON
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -23,8 +24,6 @@ import numpy as np
 from affordance_ros.core.common.config import Settings, setting
 from affordance_ros.core.common.parallel import ordered_map
 from affordance_ros.core.motion import MotionConfig, run_swing_hand_trial
-from affordance_ros.core.motion.goals import swing_disable_time
-from affordance_ros.core.motion.swing_hand import plan_swing_hand
 from affordance_ros.core.phase1.discovery import (
     DiscoveryConfig,
     ExecutionSeries,
@@ -56,6 +55,10 @@ class Phase1Config(Settings):
     # --- the object's placement
     position_jitter: float = setting(0.005, "[m] object placement error, x and y", lo=0.0)
     yaw_jitter: float = setting(0.05, "[rad] object orientation error", lo=0.0)
+    # --- batch mode
+    teleport_prepare: bool = setting(False, "batch mode: the arm is put at the swing's start "
+                                     "pose instead of moving there (the prepare phase, ~2.75 s "
+                                     "of physics a trial; the graph always moves)")
 
     def __post_init__(self):
         if self.open_trials < 0 or self.clenched_trials < 0:
@@ -175,14 +178,13 @@ def run_batch_trial(cell, spec: TrialSpec, motion_config=None, config: Phase1Con
 
     cfg = config or Phase1Config()
     mcfg = motion_config or MotionConfig()
-    disable_time = -1.0
-    if spec.disable_reflex:
-        # The disable moment depends on the plan's phase timing, which V decides.
-        plan = plan_swing_hand(cell.kinematics, spec.speed, spec.alpha, spec.hand_state
-                               == "clenched", config=mcfg)
-        disable_time = swing_disable_time(plan.phases, spec.disable_fraction)
+    if cfg.teleport_prepare:  # run_swing_hand_trial teleports a plan without prepare
+        mcfg = dataclasses.replace(mcfg, prepare_duration=0.0)
+    # The disable moment depends on the plan's phase timing, which V decides.
     rec = run_swing_hand_trial(cell, spec.speed, spec.alpha, spec.hand_state == "clenched",
-                               reflex_disable_time=disable_time, config=mcfg,
+                               reflex_disable_fraction=(spec.disable_fraction
+                                                        if spec.disable_reflex else -1.0),
+                               config=mcfg,
                                seed=spec.object_seed, jitter=cfg.position_jitter,
                                yaw_jitter=cfg.yaw_jitter)
     series = series_from_record(spec, rec)
