@@ -20,7 +20,7 @@ explorer:
       reflex_disable_probability: 0.3   # trials whose reflex is disabled at a random moment
       position_jitter: 0.005     # [m] object placement error (x, y)
       yaw_jitter: 0.05           # [rad]
-      teleport_prepare: false    # batch mode: arm put at the swing's start pose (no ~2.45 s prepare)
+      teleport_prepare: true     # batch mode: arm put at the swing's start pose (no ~2.45 s prepare)
     phase2:                      # = affordance_ros.core.phase2.exploration.Phase2Config
       preset: ""                 # quick (150/30/30) | default (600/120/120) | paper (2000/400/400)
       seed: 0

@@ -242,7 +242,7 @@ def test_a_teleported_prepare_gives_the_executions_of_the_full_trial(kinematics)
     from affordance_ros.core.motion.swing_hand import plan_swing_hand
     from affordance_ros.core.phase1.exploration import run_isolated_trial
 
-    full_cfg = Phase1Config(seed=0)
+    full_cfg = Phase1Config(seed=0, teleport_prepare=False)
     fast_cfg = Phase1Config(seed=0, teleport_prepare=True)
     specs = trial_specs(full_cfg)
     specs = specs[:4] + [s for s in specs if s.hand_state == "clenched"][:4]

@@ -38,9 +38,9 @@ def test_phase1_graph_matches_batch(smoke_pipeline, tmp_path):
     open_trials, clenched_trials = PRESETS["smoke"]["p1_graph"]
     n_trials = open_trials + clenched_trials
 
-    # --- batch mode on the same trials
+    # --- batch mode on the same trials, moving to the start pose as the graph does
     cfg = Phase1Config(seed=smoke_pipeline.seed, open_trials=open_trials,
-                       clenched_trials=clenched_trials)
+                       clenched_trials=clenched_trials, teleport_prepare=False)
     run_phase1_batch(cfg, tmp_path / "batch" / "executions.jsonl", workers=2)
     batch = discover_primitives(load_phase1_dataset(tmp_path / "batch" /
                                                     "executions.jsonl").executions())

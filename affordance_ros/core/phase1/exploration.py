@@ -56,7 +56,7 @@ class Phase1Config(Settings):
     position_jitter: float = setting(0.005, "[m] object placement error, x and y", lo=0.0)
     yaw_jitter: float = setting(0.05, "[rad] object orientation error", lo=0.0)
     # --- batch mode
-    teleport_prepare: bool = setting(False, "batch mode: the arm is put at the swing's start "
+    teleport_prepare: bool = setting(True, "batch mode: the arm is put at the swing's start "
                                      "pose instead of moving there (the prepare phase, ~2.75 s "
                                      "of physics a trial; the graph always moves)")
 
