@@ -341,7 +341,7 @@ class ChannelEffectClustering(BaseEstimator):
         self.categories_ = []
         for combo in sorted(status):
             count, acc, kept = status[combo]
-            # Combinations leave `alive` whole, so every instance with the code is a member.
+            # A combination is kept or discarded whole: every instance with its code is a member.
             members = np.all(codes == combo, 1)
             proto = eff[members].mean(0)
             label = describe_effect(proto, rules)
