@@ -20,7 +20,7 @@ explorer:
       reflex_disable_probability: 0.3   # trials whose reflex is disabled at a random moment
       position_jitter: 0.005     # [m] object placement error (x, y)
       yaw_jitter: 0.05           # [rad]
-      teleport_prepare: true     # batch mode: arm put at the swing's start pose (no ~2.45 s prepare)
+      teleport_prepare: true     # batch mode: arm put at the swing's start pose (no ~1.5 s prepare)
     phase2:                      # = affordance_ros.core.phase2.exploration.Phase2Config
       preset: ""                 # quick (150/30/30) | default (600/120/120) | paper (2000/400/400)
       seed: 0
@@ -42,7 +42,7 @@ explorer:
       rest_time: 0.1             # [s] rest = objects below objects.moving_speed for this long
       home_after_observe: false  # batch mode, observe_at grasp_end: false ends the trial at f_after
       camera_noise: true         # batch mode: SR-4000 depth noise on f0 / f_after frames
-      teleport_prepare: true     # batch mode: arm put at the grasp's start pose (no 2 s prepare)
+      teleport_prepare: true     # batch mode: arm put at the grasp's start pose (no ~1.5 s prepare)
       trajectory_point_rate: 20.0  # [Hz] batch mode: IK point rate of the grasp plan
       reach_object_height: true  # the grasp reaches at the perceived centre's height
       observe_at: grasp_end      # f_after seen at: grasp_end (hand at the object) | home

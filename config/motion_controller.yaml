@@ -10,7 +10,7 @@ motion_controller:
     ik_position_tolerance: 0.005   # m plan fails beyond this
     ik_orientation_tolerance: 0.05 # rad
     # timing
-    prepare_duration: 2.0          # s current pose -> swing start pose (0: already there)
+    prepare_duration: 1.0          # s current pose -> swing start pose, at least (0: already there)
     prepare_clearance: 0.08        # m the prepare move comes down onto the start pose from this far
                                    # above the object's top (< 0: one joint move straight there)
     prepare_descent_speed: 0.4     # m/s palm peak speed of that descent

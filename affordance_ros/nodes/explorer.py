@@ -302,9 +302,10 @@ class Explorer(Node):
             await self.sleep(0.1)
 
     async def place_object(self, spec, shape=None, dimensions=None, orientation=None,
-                           mass=None):
+                           mass=None, settle: bool = True):
         """Sim: reset the cell and spawn the object (returns its ground truth ObjectState);
-        operator mode: wait for ~/object_placed (returns None)."""
+        operator mode: wait for ~/object_placed (returns None). `settle`: then wait
+        settle_time (Phase II's trial waits for its f0 frame instead)."""
         if self.operator_mode:
             await self.wait_for_operator(f"place the object at {self.object_spot}")
             return
@@ -329,7 +330,8 @@ class Explorer(Node):
         res = await self.call(self.spawn_client, req, "spawn the trial object", attempts=3)
         if not res.success:
             raise ExplorerError(f"spawning the trial object failed: {res.message}")
-        await self.sleep(self.settle_time)
+        if settle:
+            await self.sleep(self.settle_time)
         return res.object
 
     async def execute(self, goal: ExecuteBehavior.Goal):
@@ -655,8 +657,9 @@ class GraphTrialCell:
         self.object_spot = tuple(explorer.object_spot)
 
     async def place(self, trial) -> list[float] | None:
+        # phase2_trial's f0 frame is taken settle_time after this returns
         truth = await self.node.place_object(trial, trial.shape, trial.dimensions,
-                                             trial.orientation)
+                                             trial.orientation, settle=False)
         if truth is None:
             return None
         p, q = truth.pose.position, truth.pose.orientation

@@ -85,9 +85,10 @@ PRESETS = {
     "quick": dict(p1_graph=(17, 3), p1_batch=(0, 0), p2_preset="default", p2_batch=450,
                   p2_graph=2, checks=2, scene_objects=4),
     # (default, paper: 20 live checks on new objects, so their match rate means something;
-    # 3 Phase II graph trials show the graph's trials join the batch's dataset)
+    # Phase II graph trials show the graph's trials join the batch's dataset: one is enough
+    # for the default's time, whose checks and scene run the same trial through the graph)
     "default": dict(p1_graph=(24, 8), p1_batch=(0, 0), p2_preset="default", p2_batch=600,
-                    p2_graph=3, checks=20, scene_objects=4),
+                    p2_graph=1, checks=20, scene_objects=4),
     "paper": dict(p1_graph=(8, 3), p1_batch=(300, 100), p2_preset="paper", p2_batch=2797,
                   p2_graph=3, checks=20, scene_objects=4),
 }

@@ -233,7 +233,7 @@ def test_batch_phase1_discovers_the_table_i_signatures(phase1_batch_run):
 
 @pytest.mark.sim
 def test_a_teleported_prepare_gives_the_executions_of_the_full_trial(kinematics):
-    """teleport_prepare (batch mode) skips the ~2.45 s move to the swing's start pose: the
+    """teleport_prepare (batch mode) skips the ~1.5 s move to the swing's start pose: the
     same seeded trials then feel the same touches (a brief extra or missing bounce at most),
     end in the same touch state with the object where the full trial left it, and trigger
     or disable the reflex in the same trials at the same moments of the swing. A disabled

@@ -31,8 +31,10 @@ class MotionConfig(Settings):
     ik_orientation_tolerance: float = setting(0.05, "[rad] plan fails if a waypoint's "
                                               "orientation is missed by more", lo=0.0)
     # --- timing ---------------------------------------------------------------------------
-    prepare_duration: float = setting(2.0, "[s] current pose -> swing start pose (0: start "
-                                      "there)", lo=0.0, live=True)
+    # a floor: the move takes longer where a joint would pass 90 % of its URDF speed limit
+    prepare_duration: float = setting(1.0, "[s] current pose -> swing start pose, at least "
+                                      "(longer where a joint would pass 90 % of its speed "
+                                      "limit; 0: start there)", lo=0.0, live=True)
     # a joint-space move straight to the start pose arcs the hand through the region in front
     # of the robot, into objects taller than ~15 cm at the spot
     prepare_clearance: float = setting(0.08, "[m] the prepare move reaches the start pose "

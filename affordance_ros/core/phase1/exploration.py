@@ -57,7 +57,7 @@ class Phase1Config(Settings):
     yaw_jitter: float = setting(0.05, "[rad] object orientation error", lo=0.0)
     # --- batch mode
     teleport_prepare: bool = setting(True, "batch mode: the arm is put at the swing's start "
-                                     "pose instead of moving there (the prepare phase, ~2.45 s "
+                                     "pose instead of moving there (the prepare phase, ~1.5 s "
                                      "of physics a trial; the graph always moves)")
 
     def __post_init__(self):
