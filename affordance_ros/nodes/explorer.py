@@ -683,11 +683,14 @@ class GraphTrialCell:
             goal.target.z = float(target[2]) if len(target) > 2 else 0.0
             goal.target_half_extent = float(half_extent)
         result = await self.node.execute(goal)
-        return Outcome(result.summary, self.node.convolved_touch)
+        # C at the grasp's end is the controller's last touch sample of the execution, as the
+        # batch cell's: this node's own newest sample comes tens of ms later, by when a
+        # closing hand may have lost the object (docs/design-notes.md, "C at the grasp's end")
+        return Outcome(result.summary, float(result.final_touch))
 
     async def home(self) -> Outcome:
         result = await self.node.execute(ExecuteBehavior.Goal(behavior="home"))
-        return Outcome(result.summary, self.node.convolved_touch)
+        return Outcome(result.summary, float(result.final_touch))
 
     async def ground_truth(self) -> dict | None:
         node = self.node
@@ -731,7 +734,7 @@ class GraphSceneCell(GraphTrialCell):
         result = await self.node.execute(goal)
         if not result.success:
             raise TrialError(result.summary)
-        return Outcome(result.summary, self.node.convolved_touch)
+        return Outcome(result.summary, float(result.final_touch))
 
     async def spawn(self, shape, dimensions, position, orientation, rest_on_table: bool):
         node = self.node

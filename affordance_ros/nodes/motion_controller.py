@@ -91,6 +91,7 @@ class Execution:
         # BehaviorEvent string field given None aborts the process in the C conversion
         self.phase = ""
         self.last_touch = TouchState.OFF
+        self.last_convolved = 0.0  # C of the last touch sample, the result's final_touch
         self.sent_targets = None  # the hand setpoints last published
         self.done = Future()  # resolved with the action result by MotionController.finish
 
@@ -222,6 +223,7 @@ class MotionController(Node):
             was_enabled = ex.reflex.enabled
             targets = ex.reflex.update(t, sample, self.q_hand)
             ex.last_touch = TouchState(msg.touch_state)
+            ex.last_convolved = float(msg.convolved)
             # A primitive whose movement ends on touch (grasp): stop the arm where it is.
             t_stop = ex.rel(t)
             stopped = ex.plan.stop_on_touch(t_stop, msg.touch_state, ex.config)
@@ -358,7 +360,8 @@ class MotionController(Node):
             self.execution = None
         result = ExecuteBehavior.Result(execution_id=ex.id,
                                         duration=float(ex.rel(self.now())),
-                                        final_touch_state=int(ex.last_touch))
+                                        final_touch_state=int(ex.last_touch),
+                                        final_touch=float(ex.last_convolved))
         if outcome == "canceled":
             self.hold_arm()
             if ex.handle.is_active:

@@ -81,6 +81,8 @@ def test_swing_hand_goal_grasps_and_carries_the_object(swing_loop, probe):
     (state,) = probe.call(truth, GetObjectGroundTruth.Request(), attempts=3).objects
     assert state.status == "in_hand", (res.summary, state)
     assert res.final_touch_state == 1  # ON
+    # the convolved touch C of the last sample: a held box touches several of the 16 zones
+    assert 2 / 16 <= res.final_touch <= 1.0, res.final_touch
     assert "reflex triggered" in res.summary
     phases = [f.phase for f in feedback]
     assert {"prepare", "reach", "withdraw"} <= set(phases)
