@@ -10,7 +10,8 @@ sim_bridge:
     camera_rate: 2.0             # [Hz] depth + confidence + camera_info (one stamp); 0 = off
     camera_noise: true           # ~1 cm depth noise of the SR-4000
     render_without_subscribers: false  # render frames nobody subscribed to (benchmarks only)
-    hand_max_velocity: 6.0       # [rad/s] finger servo limit; the controller ramps its own setpoints
+    hand_max_velocity: 2.0       # [rad/s] finger servo limit = the controller's fastest ramp (opening):
+                                 # setpoints that arrive in bursts move the fingers no faster
     world_frame: world           # frame of /camera/pose
     status_period: 10.0          # [s wall] progress log line; 0 = silent
     qos_depth: 1000               # reliable keep-last writers: ~4 s of 240 Hz a slow recorder may lag

@@ -39,5 +39,5 @@ standin_driver:
     object_size_max: 0.4
     # core: robot
     rest_pose: [-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0]   # = sim arm rest pose
-    hand_max_velocity: 6.0         # [rad/s] finger speed cap (= sim_bridge hand_max_velocity)
+    hand_max_velocity: 2.0         # [rad/s] finger speed cap (= sim_bridge hand_max_velocity)
     seed: 0                        # camera noise, random object requests

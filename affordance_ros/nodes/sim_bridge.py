@@ -76,8 +76,9 @@ class SimBridge(Node):
             "render_without_subscribers", False, "render camera frames nobody subscribed to "
             "(benchmarks only)", read_only=False)
         self.hand_max_velocity = float(p(
-            "hand_max_velocity", 6.0, "[rad/s] finger servo limit (0 = the sim config's); "
-            "the controller ramps its own setpoints", lo=0.0))
+            "hand_max_velocity", 2.0, "[rad/s] finger servo limit (0 = the sim config's): "
+            "the controller ramps its own setpoints at up to 2 rad/s (opening), and setpoints "
+            "that arrive in bursts then move the fingers no faster", lo=0.0))
         self.world_frame = p("world_frame", "world", "frame of /camera/pose")
         self.status_period = float(p("status_period", 10.0, "[s wall] progress log line; "
                                      "0 = silent", read_only=False, lo=0.0))

@@ -77,8 +77,8 @@ class StandinConfig:
     # robot
     rest_pose: tuple[float, ...] = setting((-0.5, 0.4, 0.0, 2.0, 0.0, -0.83, 0.0),
                                            "[rad] arm joints 1..7 at start")
-    hand_max_velocity: float = setting(6.0, "[rad/s] finger speed cap (the controller ramps "
-                                       "its own)", lo=0.0)
+    hand_max_velocity: float = setting(2.0, "[rad/s] finger speed cap (the controller ramps "
+                                       "its own, at up to 2 rad/s)", lo=0.0)
     seed: int = setting(0, "seed of camera noise and random object requests")
 
 
