@@ -2,24 +2,28 @@
 """How sensitive are grasp outcomes to the timing of the controller's commands?
 
 Replays, in the batch executor (real PyBullet, one fresh world a run), either Phase I trials
-(`--trials`) or the discovered grasp primitive executed at given speeds on the Phase I box
-(`--grasp V ...`, what the Phase I graph test's final check does), with the hand setpoints
+(`--trials`), the discovered grasp primitive executed at given speeds on the Phase I box
+(`--grasp V ...`, what the Phase I graph test's final check does), or the live
+`/predict_effect` checks of a main-command output (`--checks output/default`: the same
+objects, approaches, grasp primitive and model, each check's category), with the hand setpoints
 reaching the simulated hand late (`--delays`: every setpoint k physics steps late) or in bursts
 (`--bursts`: setpoints held back and delivered together every k steps, what a controller process
 that falls behind and catches up does), or with the arm's stop-on-touch trajectory arriving
 k steps late (`--stop-delays`). `--servo-cap R` caps the hand's servo speed for every setpoint
-(sim_bridge's `hand_max_velocity`; default: the executor's 6 rad/s joint limit). Prints each
-run's touch segments and where the object ended up. Outcomes that change with k are what the
-node graph can lose on a loaded machine.
+(sim_bridge's `hand_max_velocity`, 2 rad/s; default: the executor's 6 rad/s joint limit).
+Prints each run's touch segments and where the object ended up. Outcomes that change with k
+are what the node graph can lose on a loaded machine.
 
     python scripts/reflex_timing.py --seed 551 --trials 1 3 4 9 10 --bursts 12 24 48
     python scripts/reflex_timing.py --grasp 0.082 0.094 0.104 --servo-cap 1.0
+    python scripts/reflex_timing.py --checks output/default --delays --bursts 6 12 --servo-cap 2
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import deque
+from pathlib import Path
 
 BOX = {"shape": "box", "dimensions": [0.05, 0.05, 0.07], "mass": 0.2}  # the Phase I object
 
@@ -45,16 +49,16 @@ def instrument(cell, mode: str, k: int, servo_cap: float | None) -> None:
             return follow(*args, **kwargs)
         arm.append((steps[0] + k, args, kwargs))  # keeps its start time: joins late
 
-    def stepped(*args, **kwargs):
-        out = step(*args, **kwargs)
-        steps[0] += 1
-        while hand and hand[0][0] <= steps[0]:
-            _, targets, maxv = hand.popleft()
-            apply(targets, max_velocities=maxv)
-        while arm and arm[0][0] <= steps[0]:
-            _, a, kw = arm.popleft()
-            follow(*a, **kw)
-        return out
+    def stepped(n: int = 1):
+        for _ in range(int(n)):
+            step()
+            steps[0] += 1
+            while hand and hand[0][0] <= steps[0]:
+                _, targets, maxv = hand.popleft()
+                apply(targets, max_velocities=maxv)
+            while arm and arm[0][0] <= steps[0]:
+                _, a, kw = arm.popleft()
+                follow(*a, **kw)
 
     cell.set_hand_targets, cell.step, cell.follow_trajectory = (set_hand_targets, stepped,
                                                                 follow_trajectory)
@@ -100,6 +104,50 @@ def run_grasp(speed: float, mode: str, k: int, servo_cap: float | None = None
     return [s.state.name for s in rec.touch_segments()], status
 
 
+def run_checks(out: Path, mode: str, k: int, servo_cap: float | None = None) -> list[str]:
+    """The category of each live check of the main command's output `out` (its
+    explorer/checks.jsonl, phase1/primitives.json, phase2/model.npz), each re-run in the batch
+    cell with the timing model; "discarded" = a combination the learning discards."""
+    import numpy as np
+
+    from affordance_ros.core.phase1.discovery import load_primitives
+    from affordance_ros.core.phase2.exploration import Phase2Config, phase2_trials, select_primitive
+    from affordance_ros.core.phase2.model import EffectModel
+    from affordance_ros.core.phase2.trial import SimTrialCell, phase2_trial, run_sync
+    from affordance_ros.tools.batch_args import DEFAULT_PARAMS
+    from affordance_ros.tools.phase2_batch import phase2_config_from_yaml
+
+    cfg, signature = phase2_config_from_yaml(DEFAULT_PARAMS)
+    grasp = select_primitive(load_primitives(out / "phase1" / "primitives.json"), signature)
+    model = EffectModel.load(out / "phase2" / "model.npz")
+    checks = read_checks(out)
+    trials = phase2_trials(Phase2Config(
+        seed=CHECK_SEED, boxes=len(checks), cylinders=0, spheres=0, size_min=cfg.size_min,
+        size_max=cfg.size_max, size_sampling=cfg.size_sampling, alpha_max=cfg.alpha_max))
+    labels = []
+    for trial, check in zip(trials, checks):
+        if abs(trial.alpha - check["alpha"]) > 1e-9:
+            raise SystemExit(f"{out}: check {trial.index} is not the seed-{CHECK_SEED} "
+                             "schedule the explorer's checks use")
+        with SimTrialCell(trial, cfg) as cell:
+            instrument(cell.cell, mode, k, servo_cap)
+            rec = run_sync(phase2_trial(cell, trial, grasp, cfg))
+        effect = np.asarray(rec.features_after) - np.asarray(rec.features_before)
+        c = int(model.assign_effects(effect[None])[0])
+        labels.append(model.labels[c] if c >= 0 else "discarded")
+    return labels
+
+
+CHECK_SEED = 1000  # explorer check.seed (config/explorer.yaml)
+
+
+def read_checks(out: Path) -> list[dict]:
+    import json
+
+    lines = (out / "explorer" / "checks.jsonl").read_text().splitlines()[1:]
+    return [json.loads(line) for line in lines if line.strip()]
+
+
 def main() -> int:
     from affordance_ros.core.phase1.exploration import Phase1Config, trial_spec
 
@@ -110,6 +158,9 @@ def main() -> int:
                     help="Phase I trial indices of that hand state")
     ap.add_argument("--grasp", type=float, nargs="+", default=None, metavar="V",
                     help="replay the grasp primitive at these speeds [m/s] instead of trials")
+    ap.add_argument("--checks", type=Path, default=None, metavar="OUTPUT",
+                    help="replay the live checks of this main-command output (output/default) "
+                         "instead of trials")
     ap.add_argument("--delays", type=int, nargs="*", default=[2, 8, 16],
                     help="setpoint delays [physics steps of 1/240 s]")
     ap.add_argument("--bursts", type=int, nargs="*", default=[12, 24, 48],
@@ -123,6 +174,8 @@ def main() -> int:
     args = ap.parse_args()
     runs = [("delay", 0)] + [("delay", k) for k in args.delays] + \
         [("burst", k) for k in args.bursts] + [("stop", k) for k in args.stop_delays]
+    if args.checks:
+        return report_checks(args.checks, runs, args.servo_cap)
     if args.grasp:
         cases = [(f"grasp V {v:.3f} m/s on the box", lambda m, k, v=v: run_grasp(
             v, m, k, args.servo_cap)) for v in args.grasp]
@@ -152,6 +205,23 @@ def main() -> int:
     print(f"servo cap {cap}: {changed} of {variants} timing variants changed an outcome")
     if args.grasp:
         print(f"{not_on} of {len(cases) * len(runs)} grasp runs ended without the touch ON")
+    return 0
+
+
+def report_checks(out: Path, runs, servo_cap: float | None) -> int:
+    from collections import Counter
+
+    graph = [c["observed"]["label"] or "discarded" for c in read_checks(out)]
+    predicted = [c["predicted"]["label"] for c in read_checks(out)]
+    print(f"{out}: {len(graph)} live checks; through the graph "
+          f"{dict(Counter(graph))}, {sum(map(str.__eq__, graph, predicted))} matched")
+    for mode, k in runs:
+        labels = run_checks(out, mode, k, servo_cap)
+        label = "as sent" if k == 0 else f"{mode} {k:2d} steps ({k / 240 * 1000:.0f} ms)"
+        print(f"  {label:24s} {dict(Counter(labels))}, "
+              f"{sum(map(str.__eq__, labels, predicted))} of {len(labels)} match the "
+              f"prediction, {sum(map(str.__eq__, labels, graph))} the graph's outcome",
+              flush=True)
     return 0
 
 
