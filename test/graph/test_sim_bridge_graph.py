@@ -37,13 +37,15 @@ def test_streams_clock_and_camera(launch, probe, share_dir):
                      "four camera frames")
 
     # /clock advances at clock_rate (100 Hz), on physics steps of 1/240 s: every tick is the
-    # first step at or after one k / 100 s, no k twice (a loaded subscriber may miss ticks at
-    # real_time_factor 4, so their mean spacing would measure the transport, not the rate)
+    # first step at or after one k / 100 s (the bridge publishes after stepping, so the tick
+    # due at 0 goes out at 1/240 s, if the probe is matched that early), no k twice (a loaded
+    # subscriber may miss ticks at real_time_factor 4, so their mean spacing would measure the
+    # transport, not the rate)
     ticks = np.array([stamp(c.clock) for c in clock])
     steps = np.diff(ticks) * 240
     assert np.all(steps >= 1) and np.allclose(steps, np.round(steps), atol=1e-4)
     k = np.floor(ticks * 100 + 1e-6)
-    assert np.all(ticks - k / 100 < 1 / 240 - 1e-6) and np.all(np.diff(k) >= 1)
+    assert np.all(ticks - k / 100 < 1 / 240 + 1e-6) and np.all(np.diff(k) >= 1)
     assert len(ticks) >= 0.75 * (k[-1] - k[0] + 1)  # a 50 Hz clock would hold half
 
     js = joints[-1]
