@@ -110,8 +110,9 @@ def run_checks(out: Path, mode: str, k: int, servo_cap: float | None = None) -> 
     cell with the timing model; "discarded" = a combination the learning discards."""
     import numpy as np
 
+    from affordance_ros.core.common.config import node_parameters
     from affordance_ros.core.phase1.discovery import load_primitives
-    from affordance_ros.core.phase2.exploration import Phase2Config, phase2_trials, select_primitive
+    from affordance_ros.core.phase2.exploration import CheckConfig, check_trials, select_primitive
     from affordance_ros.core.phase2.model import EffectModel
     from affordance_ros.core.phase2.trial import SimTrialCell, phase2_trial, run_sync
     from affordance_ros.tools.batch_args import DEFAULT_PARAMS
@@ -121,14 +122,13 @@ def run_checks(out: Path, mode: str, k: int, servo_cap: float | None = None) -> 
     grasp = select_primitive(load_primitives(out / "phase1" / "primitives.json"), signature)
     model = EffectModel.load(out / "phase2" / "model.npz")
     checks = read_checks(out)
-    trials = phase2_trials(Phase2Config(
-        seed=CHECK_SEED, boxes=len(checks), cylinders=0, spheres=0, size_min=cfg.size_min,
-        size_max=cfg.size_max, size_sampling=cfg.size_sampling, alpha_max=cfg.alpha_max))
+    check = CheckConfig(**{**node_parameters(DEFAULT_PARAMS, "explorer").get("check", {}),
+                           "count": len(checks)})
     labels = []
-    for trial, check in zip(trials, checks):
-        if abs(trial.alpha - check["alpha"]) > 1e-9:
-            raise SystemExit(f"{out}: check {trial.index} is not the seed-{CHECK_SEED} "
-                             "schedule the explorer's checks use")
+    for trial, done in zip(check_trials(check, cfg), checks):
+        if abs(trial.alpha - done["alpha"]) > 1e-9:
+            raise SystemExit(f"{out}: check {trial.index} is not of the schedule "
+                             f"{DEFAULT_PARAMS} gives the explorer's checks")
         with SimTrialCell(trial, cfg) as cell:
             instrument(cell.cell, mode, k, servo_cap)
             rec = run_sync(phase2_trial(cell, trial, grasp, cfg))
@@ -138,14 +138,10 @@ def run_checks(out: Path, mode: str, k: int, servo_cap: float | None = None) -> 
     return labels
 
 
-CHECK_SEED = 1000  # explorer check.seed (config/explorer.yaml)
-
-
 def read_checks(out: Path) -> list[dict]:
-    import json
+    from affordance_ros.core.recording.jsonl import read_jsonl
 
-    lines = (out / "explorer" / "checks.jsonl").read_text().splitlines()[1:]
-    return [json.loads(line) for line in lines if line.strip()]
+    return read_jsonl(out / "explorer" / "checks.jsonl", "affordance_ros/predict_checks").records
 
 
 def main() -> int:

@@ -73,8 +73,10 @@ from affordance_ros.core.phase1.discovery import table_report
 from affordance_ros.core.phase1.exploration import trial_specs
 from affordance_ros.core.phase2.dataset import RelationWriter
 from affordance_ros.core.phase2.exploration import (
+    CheckConfig,
     ExplorerConfig,
     Phase2Config,
+    check_trials,
     phase2_trials,
     select_primitive,
 )
@@ -456,12 +458,7 @@ class Explorer(Node):
         """Live /predict_effect checks: new objects, predict, execute, compare the category of
         what happened (affordance_learner ~/categorize_effect) with the prediction."""
         grasp = await self.grasp_primitive()
-        trials = phase2_trials(Phase2Config(seed=self.check_seed, boxes=self.check_count,
-                                            cylinders=0, spheres=0,
-                                            size_min=self.phase2.size_min,
-                                            size_max=self.phase2.size_max,
-                                            size_sampling=self.phase2.size_sampling,
-                                            alpha_max=self.phase2.alpha_max))
+        trials = check_trials(CheckConfig(self.check_count, self.check_seed), self.phase2)
         log = self.open_log("checks.jsonl", {"format": "affordance_ros/predict_checks",
                                              "version": 1}, ("format", "version"))
         matches = 0

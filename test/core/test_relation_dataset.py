@@ -156,3 +156,25 @@ def test_size_sampling_per_dimension_or_by_the_largest_dimension():
     assert argmax.min() > 250
     with pytest.raises(ValueError, match="size_sampling"):
         Phase2Config(size_sampling="log")
+
+
+def test_check_trials_are_new_boxes_sized_as_phase2_says():
+    from affordance_ros.core.phase2.exploration import (
+        CheckConfig,
+        Phase2Config,
+        check_trials,
+        phase2_trials,
+    )
+
+    p2 = Phase2Config(size_min=0.1, size_max=0.2, size_sampling="largest_uniform",
+                      alpha_max=0.3)
+    checks = check_trials(CheckConfig(count=12, seed=1000), p2)
+    assert len(checks) == 12 and {t.shape for t in checks} == {"box"}
+    dims = np.concatenate([t.dimensions for t in checks])
+    assert 0.1 <= dims.min() and dims.max() <= 0.2
+    assert max(abs(t.alpha) for t in checks) <= 0.3
+    # their own seed: not the objects of Phase II's schedule
+    trials = phase2_trials(p2)
+    assert all(c.dimensions != t.dimensions for c, t in zip(checks, trials))
+    assert [t.dimensions for t in check_trials(CheckConfig(12, 1000), p2)] == \
+        [t.dimensions for t in checks]

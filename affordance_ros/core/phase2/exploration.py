@@ -179,6 +179,16 @@ class CheckConfig:
     seed: int = setting(1000, "seed of the checked objects")
 
 
+def check_trials(check: CheckConfig, phase2: Phase2Config) -> list[Phase2Trial]:
+    """The live checks' objects: `check.count` boxes of their own seed, sized and approached
+    as Phase II's trials are."""
+    return phase2_trials(Phase2Config(seed=check.seed, boxes=check.count, cylinders=0,
+                                      spheres=0, size_min=phase2.size_min,
+                                      size_max=phase2.size_max,
+                                      size_sampling=phase2.size_sampling,
+                                      alpha_max=phase2.alpha_max))
+
+
 @dataclass(frozen=True)
 class ExplorerConfig(Settings):
     """The explorer node's parameters (`config/explorer.yaml`): which stages run, both
