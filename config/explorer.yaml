@@ -10,6 +10,8 @@ explorer:
     exit_when_done: true
     output_dir: affordance_output/explorer   # phase1_trials.jsonl (append-only, resumable)
     trial_limit: 0               # run only the first N trials (0 = all)
+    home_after_trial: false      # home after every Phase II grasp; the sim's ~/reset puts the
+                                 # arm at rest anyway (operator mode: always home)
     phase1:
       seed: 0
       open_trials: 300           # swing-hand executions with the hand open ...

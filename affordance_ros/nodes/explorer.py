@@ -143,6 +143,7 @@ class Explorer(Node):
         self.discovery_timeout = cfg.discovery_timeout
         self.output_dir = Path(cfg.output_dir)
         self.exit_when_done, self.trial_limit = cfg.exit_when_done, cfg.trial_limit
+        self.home_after_trial = cfg.operator_mode or cfg.home_after_trial
         sim = cfg.sim_bridge
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -490,6 +491,7 @@ class Explorer(Node):
                             "observed": {"id": obs.category_id, "label": obs.category_label,
                                          "message": obs.message},
                             "match": bool(match), "grasp": rec.extra["grasp"],
+                            "home": rec.extra["home"],
                             "features_before": f0.tolist(), "effect": (f_after - f0).tolist()})
                 self.get_logger().info(
                     f"[check {k}/{len(trials)}] box {np.round(trial.dimensions, 2).tolist()} m, "
@@ -646,10 +648,11 @@ class GraphTrialCell:
     place the object, /perception/objects and /tactile/signal perceive it, the
     motion_controller's action executes the grasp and `home`."""
 
-    ends_with_trial = False  # the next trial starts where this one left the arm
-
     def __init__(self, explorer: Explorer, execution_id: int):
         self.node = explorer
+        # in simulation the cell's ~/reset before the next trial puts the arm at rest, so the
+        # move home would only cost time; an operator needs the arm out of the way
+        self.ends_with_trial = not explorer.home_after_trial
         self.execution_id = execution_id
         self.object_spot = tuple(explorer.object_spot)
 
@@ -732,6 +735,11 @@ class GraphSceneCell(GraphTrialCell):
         if not result.success:
             raise TrialError(result.summary)
         return Outcome(result.summary, float(result.final_touch))
+
+    async def home(self) -> Outcome:
+        if self.ends_with_trial:  # remove() resets the cell, which puts the arm at rest
+            return Outcome("not run", self.node.convolved_touch)
+        return await super().home()
 
     async def spawn(self, shape, dimensions, position, orientation, rest_on_table: bool):
         node = self.node

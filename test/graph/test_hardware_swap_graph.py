@@ -85,3 +85,4 @@ def test_hardware_swap_standin_driver_operator_mode(smoke_pipeline, launch, prob
                 (tmp_path / "explorer" / "checks.jsonl").read_text().splitlines()[1:]]
     assert check["features_before"][1] == 1.0  # the box was seen
     assert check["predicted"]["label"] and "done" in check["grasp"]
+    assert check["home"].startswith("home")  # no cell reset: the arm goes out of the way

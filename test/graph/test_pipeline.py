@@ -145,6 +145,12 @@ def test_graph_trial_is_the_batch_trial(smoke_pipeline):
     grasp = select_primitive(load_primitives(out / "phase1" / "primitives.json"), signature)
     batch = run_phase2_trial(trial, grasp, cfg)
     assert ds.behavior[k] == batch["behavior"] and ds.seed[k] == batch["seed"]
+    # no move home in either: the batch cell is discarded, the sim's ~/reset before the
+    # next trial puts the arm at rest
+    (graph_record,) = [r for r in map(json.loads, (out / "explorer" / "relations.jsonl")
+                                      .read_text().splitlines()[1:])
+                       if r["trial"] == ds.trial[k]]
+    assert graph_record["home"] == "not run"
     assert ds.alpha[k][0] == pytest.approx(batch["alpha"][0])
     assert ds.shape[k] == batch["object"]["shape"]
     assert ds.dimensions[k] == pytest.approx(batch["object"]["dimensions"])

@@ -205,6 +205,10 @@ class ExplorerConfig(Settings):
     trial_limit: int = setting(0, "only the first N trials (0 = all)", lo=0)
     train_after_phase2: bool = setting(True, "call the learner's ~/train when Phase II is "
                                        "done")
+    home_after_trial: bool = setting(False, "bring the arm home after each Phase II trial, "
+                                     "check and scene grasp; in simulation the cell's ~/reset "
+                                     "before the next one puts it at rest anyway (operator "
+                                     "mode always goes home)")
     # --- the experiments
     phase1: Phase1Config = field(default_factory=Phase1Config)
     phase2: Phase2Config = field(default_factory=Phase2Config)
