@@ -9,3 +9,4 @@ tactile_preprocessor:
     num_zones: 16
     palm_zone: palm        # zone whose contact drives the palmar grasp reflex
     qos_depth: 1000        # reliable keep-last writers: ~4 s of 240 Hz a slow recorder may lag
+    throttle_rate: 20.0    # [Hz] /tactile/signal_throttle: the newest sample, for readers of the current touch

@@ -6,8 +6,8 @@ core.phase2.model.EffectModel (prediction) and core.phase2.learning (training).
   instances received on /relation_instances, saves it to `model_output_path` and the reports to
   `report_dir` (when set);
 * /relation_instances (RelationInstance) are buffered, and appended to `relation_log_path`;
-* /perception/objects and /tactile/signal give f0 = (C, object features) when a request has no
-  features;
+* /perception/objects and /tactile/signal_throttle give f0 = (C, object features) when a
+  request has no features;
 * publishes the categories latched on /effect_categories.
 
 Training runs in its own callback group on a multi-threaded executor, so /predict_effect keeps
@@ -111,8 +111,10 @@ class AffordanceLearner(Node):
                                                     latched_qos())
         self.create_subscription(ObjectArray, "/perception/objects", self.on_objects,
                                  stream_qos(10))
-        # only the newest convolved touch is used (f0 of the object in view)
-        self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch, stream_qos(2))
+        # only the newest convolved touch is used (f0 of the object in view): the throttled
+        # stream, not the 240 Hz one
+        self.create_subscription(TouchSignal, "/tactile/signal_throttle", self.on_touch,
+                                 stream_qos(2))
         self.create_subscription(RelationInstance, "/relation_instances", self.on_relation,
                                  stream_qos(100))
         self.create_service(PredictEffect, "/predict_effect", self.on_predict)
@@ -290,7 +292,7 @@ class AffordanceLearner(Node):
             return response
         response.success = True
         response.message = "" if self.touch is not None or len(request.features) else \
-            "no /tactile/signal yet: C = 0 assumed"
+            "no /tactile/signal_throttle yet: C = 0 assumed"
         response.category_id = int(pred.category_id)
         response.category_label = pred.label
         response.prototype_effect = [float(v) for v in pred.prototype]

@@ -101,6 +101,35 @@ async def sleep_wall(node, seconds: float, clock) -> None:
     await future
 
 
+async def wait_done(node, futures, timeout: float, clock) -> bool:
+    """Await the first of `futures` (rclpy Futures) to complete, at most `timeout` seconds on
+    `clock`, inside a coroutine run as an executor task; True if one did. One timer for the
+    deadline: polling with a new short timer each time would rebuild the executor's wait set
+    tens of times a second."""
+    from rclpy.task import Future
+
+    futures = list(futures)
+    if any(f.done() for f in futures):
+        return True
+    if not node.context.ok():
+        return False
+    woken = Future()
+
+    def wake(_=None):
+        if not woken.done():
+            woken.set_result(None)
+
+    timer = node.create_timer(timeout, wake, clock=clock)
+    for f in futures:
+        f.add_done_callback(wake)
+    try:
+        await woken
+    finally:
+        timer.cancel()
+        node.destroy_timer(timer)
+    return any(f.done() for f in futures)
+
+
 def log_problems(node, result):
     """Log each of `result.problems` (the lines a dataset reader or writer skipped) as a
     warning, so a partly bad file is used but not silently; returns `result`."""

@@ -11,10 +11,12 @@ the streams; at the end the explorer asks it to run discovery (~/run_discovery).
 Phase II: for every trial of core.phase2.exploration.phase2_trials (objects of random shape, size
 and orientation; random approach direction alpha) it places the object (sim) or waits for the
 operator, perceives f0 from /perception/objects (the object nearest the spot, in the world
-frame of /camera/pose) and the convolved touch C from /tactile/signal, executes the discovered
-grasp primitive (selected by its signature, `phase2.behavior_signature`) aimed at the perceived
-object, brings the arm home (motion_controller's built-in `home`), waits until the perceived
-features stop changing, and publishes the relation instance on /relation_instances (and
+frame of /camera/pose) and the convolved touch C from /tactile/signal_throttle, executes the
+discovered grasp primitive (selected by its signature, `phase2.behavior_signature`) aimed at
+the perceived object, waits until the perceived features stop changing with the hand still at
+the object, brings the arm home where the next trial needs it (operator mode,
+`home_after_trial`; in simulation the next ~/reset puts it at rest), and publishes the
+relation instance on /relation_instances (and
 appends it to <output_dir>/relations.jsonl). At the end it asks affordance_learner to learn
 (~/train).
 
@@ -98,6 +100,7 @@ from affordance_ros.nodes.common import (
     sleep_wall,
     stamp_to_sec,
     stream_qos,
+    wait_done,
     wait_for_acks,
 )
 from affordance_ros.nodes.conversions import (
@@ -160,16 +163,17 @@ class Explorer(Node):
         self.relation_pub = self.create_publisher(RelationInstance, "/relation_instances",
                                                   stream_qos(100))
         self.objects_msgs: list[ObjectArray] = []  # frames since the last clear
+        self.new_frame = Future()  # the next /perception/objects frame (frame_after waits)
         self.camera_pose = None  # (rotation, translation) world <- optical
         self.convolved_touch = 0.0
         self.create_subscription(ObjectArray, "/perception/objects", self.on_objects,
                                  stream_qos(10))
         self.create_subscription(PoseStamped, "/camera/pose", self.on_camera_pose,
                                  latched_qos())
-        # C of f0 / f_after (Phase II and checks): only the newest value is used, so a short
-        # queue; a Phase I run does without the 240 Hz stream (CPU the real-time graph needs).
+        # C of f0 (Phase II, checks, scenes): only the newest value is used, so the throttled
+        # stream (the 240 Hz one costs CPU the real-time graph needs) and a short queue
         if self.stages != ["phase1"]:
-            self.create_subscription(TouchSignal, "/tactile/signal", self.on_touch,
+            self.create_subscription(TouchSignal, "/tactile/signal_throttle", self.on_touch,
                                      stream_qos(2))
         self.create_subscription(BehaviorPrimitiveArray, "/behaviors/primitives",
                                  self.on_primitives, latched_qos())
@@ -197,11 +201,8 @@ class Explorer(Node):
         await sleep_wall(self, seconds, self._steady)
 
     async def wait_future(self, future: Future, timeout: float, what: str):
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise ExplorerError(f"{what}: no answer within {timeout:.0f} s")
-            await self.sleep(0.02)
+        if not await wait_done(self, [future], timeout, self._steady):
+            raise ExplorerError(f"{what}: no answer within {timeout:.0f} s")
         return future.result()
 
     async def call(self, client, request, what: str, timeout: float | None = None,
@@ -230,6 +231,8 @@ class Explorer(Node):
     def on_objects(self, msg: ObjectArray) -> None:
         self.objects_msgs.append(msg)
         del self.objects_msgs[:-20]
+        if not self.new_frame.done():
+            self.new_frame.set_result(msg)
 
     def on_camera_pose(self, msg: PoseStamped) -> None:
         p, q = msg.pose.position, msg.pose.orientation
@@ -416,10 +419,12 @@ class Explorer(Node):
             for msg in reversed(self.objects_msgs):
                 if stamp_to_sec(msg.header.stamp) >= t_min:
                     return msg
-            if time.monotonic() > deadline:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 raise ExplorerError(f"no /perception/objects within {self.perception_timeout:.0f}"
                                     f" s (is range_features running?)")
-            await self.sleep(0.02)
+            self.new_frame = Future()  # completed by on_objects
+            await wait_done(self, [self.new_frame], left, self._steady)
 
     def seen_objects(self, msg: ObjectArray) -> list[SeenObject]:
         """Perceived objects with their centres in the world frame (of /camera/pose)."""
@@ -645,7 +650,7 @@ class Explorer(Node):
 
 class GraphTrialCell:
     """core.phase2.trial's TrialCell on the node graph: sim_bridge services (or an operator)
-    place the object, /perception/objects and /tactile/signal perceive it, the
+    place the object, /perception/objects and /tactile/signal_throttle perceive it, the
     motion_controller's action executes the grasp and `home`."""
 
     def __init__(self, explorer: Explorer, execution_id: int):

@@ -103,7 +103,8 @@ def test_train_predict_and_bad_requests(launch, probe, share_dir, dataset, tmp_p
 
     # perceived features: f0 = (latest convolved touch, object features)
     objects_pub = probe.node.create_publisher(ObjectArray, "/perception/objects", stream_qos(10))
-    touch_pub = probe.node.create_publisher(TouchSignal, "/tactile/signal", stream_qos(100))
+    touch_pub = probe.node.create_publisher(TouchSignal, "/tactile/signal_throttle",
+                                            stream_qos(100))
     probe.wait_for_subscribers(objects_pub)
     probe.wait_for_subscribers(touch_pub)
     objects_pub.publish(ObjectArray())

@@ -18,6 +18,11 @@ def test_touch_state_sequences_over_dds(launch, probe, share_dir):
     node = launch("tactile_preprocessor",
                   params_files=[share_dir / "config" / "tactile_preprocessor.yaml"],
                   parameters={"qos_depth": 10000})
+    from affordance_interfaces.msg import TouchSignal
+    from affordance_ros.nodes.common import stream_qos
+
+    throttled = probe.collect(TouchSignal, "/tactile/signal_throttle", stream_qos(10000))
+    probe.wait_matched(throttled)
     scenarios = [sc.slow_grasp(), sc.fast_hit(), sc.no_contact(), sc.slow_grasp()]
     results, signals, sent = stream_scenarios(probe, scenarios, pace=4.0)
 
@@ -39,6 +44,19 @@ def test_touch_state_sequences_over_dds(launch, probe, share_dir):
     assert np.allclose([m.convolved for m in inside], batch["convolved"], rtol=0, atol=1e-12)
     assert [m.binary for m in inside] == batch["binary"].tolist()
     assert [m.palm_contact for m in inside] == first.scenario.contacts[:, sc.PALM].tolist()
+
+    # the throttled stream: the first sample after the reset, then the newest at most 20 times
+    # a second of sample time, each one of the signals unchanged
+    probe.wait_until(lambda: throttled and stamp_to_sec(throttled[-1].header.stamp)
+                     >= stamps[-1] - 0.05, 10.0, "the throttled stream's last samples")
+    t_thr = np.array([stamp_to_sec(m.header.stamp) for m in throttled])
+    keep = t_thr >= stamps[0]
+    t_thr, thr = t_thr[keep], [m for m, k in zip(throttled, keep) if k]
+    assert t_thr[0] == stamps[0]
+    gaps = np.diff(t_thr)
+    assert gaps.min() >= 0.05 - 1e-9 and gaps.max() <= 0.05 + np.diff(stamps).max() + 1e-9
+    by_stamp = {round(t, 9): m for t, m in zip(stamps, signals)}
+    assert all(by_stamp[round(t, 9)].convolved == m.convolved for t, m in zip(t_thr, thr))
     node.assert_alive()
 
 
