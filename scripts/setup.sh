@@ -162,6 +162,10 @@ export VIRTUAL_ENV="$VENV"
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export LD_LIBRARY_PATH="$VENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 log "colcon build"
+# colcon runs make with -j<cores> -l<cores>: while the load average is above the core count
+# (right after another job on a 2-core machine) -l holds make to one job, which doubled the
+# interface build here (47 s -> 84-96 s). Jobs by count only, unless the caller says otherwise.
+export MAKEFLAGS="${MAKEFLAGS:--j$(nproc 2>/dev/null || echo 2)}"
 # console_direct: cmake's and make's own lines ("[ 40%] Building C object ..."), shown as
 # they come; everything goes to log/setup-colcon.txt
 step colcon '^(Starting >>>|Finished <<<|Failed|Summary:|\[ *[0-9]+%\]|CMake Error)' \
