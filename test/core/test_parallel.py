@@ -75,12 +75,13 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
     """`phase1_batch` with 2 workers, SIGKILLed (with its workers) once its first record is
     written, then run again: it resumes after the complete records and ends with the
     records of an uninterrupted 1-worker run."""
-    cfg = Phase1Config(seed=11, open_trials=4, clenched_trials=1)
+    # enough trials that a loaded machine's slow poll still finds the run unfinished
+    cfg = Phase1Config(seed=11, open_trials=8, clenched_trials=2)
     run_phase1_batch(cfg, tmp_path / "reference.jsonl", workers=1)
     out = tmp_path / "killed"
     dataset = out / "executions.jsonl"
     cmd = [sys.executable, "-m", "affordance_ros.tools.phase1_batch", "--output", str(out),
-           "--seed", "11", "--open-trials", "4", "--clenched-trials", "1", "--workers", "2",
+           "--seed", "11", "--open-trials", "8", "--clenched-trials", "2", "--workers", "2",
            "--no-progress"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
@@ -95,7 +96,7 @@ def test_a_sigkilled_batch_resumes_losing_only_the_trials_in_flight(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     kept = records(dataset)
-    assert 1 <= len(kept) < 5
+    assert 1 <= len(kept) < 10
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"resumed past {len(kept)}" in done.stdout, done.stdout
