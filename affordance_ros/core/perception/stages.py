@@ -364,6 +364,141 @@ def split_bridged_components(labels: np.ndarray, stats: np.ndarray, core: np.nda
     return lut2[out], np.array([r[:5] for r in rows], dtype=stats.dtype).reshape(-1, 5)
 
 
+def rejoin_occluded_pieces(labels: np.ndarray, stats: np.ndarray, depth: np.ndarray,
+                           valid: np.ndarray, height: np.ndarray, max_gap_px: int,
+                           top_tolerance: float, occluder_step: float, reach_px: int = 3
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 3c (not in the paper): join the pieces of one object that a nearer object cuts
+    in two (a low box seen on both sides of a taller one in front of it).
+
+    Two components join when their tops (95th percentile of `height` [m] above the table)
+    agree within `top_tolerance`, their closest pixels are at most `max_gap_px` apart,
+    every pixel between those two is unknown (not `valid`: the occlusion edge's low
+    confidence) or belongs to a nearer component, and a component more than
+    `occluder_step` [m] nearer than both lies within `reach_px` of each and of that
+    segment (what hides the part between them). A strip of table, a farther surface, or an
+    unknown band without such an occluder beside it keeps them apart (distinct objects a
+    few centimetres apart). Returns (labels, stats) numbered by area, largest first."""
+    n = len(stats)
+    if n < 2 or max_gap_px <= 0:
+        return labels, stats
+    hh, ww = labels.shape
+    box = [tuple(int(v) for v in row[:4]) for row in stats]
+
+    def close(i, j):  # bounding boxes within max_gap_px of each other
+        (xi, yi, wi, hi_), (xj, yj, wj, hj) = box[i - 1], box[j - 1]
+        return (max(xi, xj) - min(xi + wi, xj + wj) <= max_gap_px
+                and max(yi, yj) - min(yi + hi_, yj + hj) <= max_gap_px)
+
+    pairs = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1) if close(i, j)]
+    if not pairs:
+        return labels, stats
+    info: dict[int, dict] = {}
+
+    def about(i):  # per component, computed for the components of candidate pairs only
+        if i in info:
+            return info[i]
+        x0, y0, bw, bh = box[i - 1]
+        m = labels[y0:y0 + bh, x0:x0 + bw] == i
+        hv = height[y0:y0 + bh, x0:x0 + bw][m]
+        hv = hv[np.isfinite(hv)]
+        k = int(0.95 * (len(hv) - 1)) if len(hv) else 0
+        info[i] = d = {"m": m, "top": float(np.partition(hv, k)[k]) if len(hv) else math.nan}
+        return d
+
+    def detail(i):  # its boundary pixels and the nearer components within reach_px
+        d = about(i)
+        if "edge" in d:
+            return d
+        x0, y0, bw, bh = box[i - 1]
+        m = d["m"]
+        zv = depth[y0:y0 + bh, x0:x0 + bw][m]
+        zv = zv[np.isfinite(zv)]
+        d["near"] = float(zv.min()) if len(zv) else math.nan
+        median = float(np.partition(zv, len(zv) // 2)[len(zv) // 2]) if len(zv) else math.nan
+        edge = m & ~cv2.erode(m.view(np.uint8), _square(3), borderType=cv2.BORDER_CONSTANT,
+                              borderValue=0).astype(bool)
+        yy, xx = np.nonzero(edge)
+        d["edge"] = np.stack([yy + y0, xx + x0], axis=1)
+        ys = slice(max(0, y0 - reach_px), min(hh, y0 + bh + reach_px))
+        xs = slice(max(0, x0 - reach_px), min(ww, x0 + bw + reach_px))
+        lab = labels[ys, xs]
+        mi = (lab == i).view(np.uint8)
+        ring = (cv2.dilate(mi, _square(2 * reach_px + 1)) > 0) & (mi == 0) & (lab > 0)
+        with np.errstate(invalid="ignore"):
+            ring &= depth[ys, xs] < median - occluder_step
+        d["occluders"] = set(np.unique(lab[ring]).tolist())
+        return d
+
+    parent = list(range(n + 1))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for i, j in pairs:
+        if not abs(about(i)["top"] - about(j)["top"]) <= top_tolerance:
+            continue
+        di, dj = detail(i), detail(j)
+        common = (di["occluders"] & dj["occluders"]) - {i, j}
+        if not common:
+            continue
+        # the closest boundary pixels, among those near the other component's box
+        bi, bj = di["edge"], dj["edge"]
+        xj, yj, wj, hj = box[j - 1]
+        xi, yi, wi, hi_ = box[i - 1]
+        g = max_gap_px + 1
+        bi = bi[(bi[:, 0] >= yj - g) & (bi[:, 0] < yj + hj + g) & (bi[:, 1] >= xj - g)
+                & (bi[:, 1] < xj + wj + g)]
+        bj = bj[(bj[:, 0] >= yi - g) & (bj[:, 0] < yi + hi_ + g) & (bj[:, 1] >= xi - g)
+                & (bj[:, 1] < xi + wi + g)]
+        if not len(bi) or not len(bj):
+            continue
+        d2 = ((bi[:, None, :] - bj[None, :, :]) ** 2).sum(axis=2)
+        a, b = np.unravel_index(int(np.argmin(d2)), d2.shape)
+        gap = math.sqrt(float(d2[a, b]))
+        if gap > g:
+            continue
+        t = np.linspace(0.0, 1.0, max(2, int(math.ceil(gap)) * 2) + 1)[1:-1]
+        seg = np.rint(bi[a][None, :] * (1 - t[:, None]) + bj[b][None, :] * t[:, None])
+        seg = np.unique(seg.astype(np.int64), axis=0)
+        lab = labels[seg[:, 0], seg[:, 1]]
+        inner = (lab != i) & (lab != j)
+        seg, lab = seg[inner], lab[inner]
+        if not len(seg):
+            continue
+        limit = min(di["near"], dj["near"]) - occluder_step
+        with np.errstate(invalid="ignore"):
+            nearer = (lab > 0) & (depth[seg[:, 0], seg[:, 1]] < limit)
+        if not np.all(~valid[seg[:, 0], seg[:, 1]] | nearer):
+            continue
+        # ... and a common occluder is what lies beside the gap (within reach_px of it)
+        win = labels[max(0, seg[:, 0].min() - reach_px):seg[:, 0].max() + reach_px + 1,
+                     max(0, seg[:, 1].min() - reach_px):seg[:, 1].max() + reach_px + 1]
+        if not common & set(np.unique(win).tolist()):
+            continue
+        parent[find(j)] = find(i)
+    roots = [find(i) for i in range(n + 1)]
+    if all(r == k for k, r in enumerate(roots)):
+        return labels, stats
+    lut = np.asarray(roots, np.int32)
+    lut[0] = 0
+    out = lut[labels]
+    ids = np.unique(out[out > 0])
+    rows = []
+    for i in ids:
+        yy, xx = np.nonzero(out == i)
+        rows.append((xx.min(), yy.min(), xx.max() - xx.min() + 1, yy.max() - yy.min() + 1,
+                     len(yy), i))
+    rows.sort(key=lambda r: (-r[4], r[1], r[0]))
+    lut2 = np.zeros(int(out.max()) + 1, np.int32)
+    for rank, r in enumerate(rows, start=1):
+        lut2[r[5]] = rank
+    return lut2[out], np.array([r[:5] for r in rows], dtype=stats.dtype).reshape(-1, 5)
+
+
 # ----------------------------------------------------------------------------- 4-5 filters
 
 
