@@ -179,16 +179,6 @@ def test_box_face_normals_in_clutter(scored):
     assert np.percentile(big, 90) <= 5.0, f"p90 {np.percentile(big, 90):.1f} deg"
 
 
-def _placed_scene(cell, recs, noise_seed: int = 3):
-    """The scene of `recs` [(shape, dimensions, position, orientation)], rendered with noise."""
-    cell.remove_objects()
-    bodies = [cell.spawn_object(shape, dims, position=pos, orientation=orn)
-              for shape, dims, pos, orn in recs]
-    cell.camera.rng = np.random.default_rng(noise_seed)
-    img = cell.render_camera(noise=True, segmentation=True)
-    return scene_truth(img, bodies, recs, cell.client)
-
-
 def test_a_low_box_seen_on_both_sides_of_a_taller_one_is_one_object(cell, extractor):
     """A low 25 cm box behind a taller box: seen beyond the taller box's top and beside it,
     two pieces with the occlusion edge's low-confidence band between them. Stage 3c joins
@@ -197,7 +187,12 @@ def test_a_low_box_seen_on_both_sides_of_a_taller_one_is_one_object(cell, extrac
              np.array([0.0, 0.0, 0.0963, 0.9954])),
             ("box", (0.11, 0.249, 0.084), np.array([0.623, -0.279, 0.792]),
              np.array([0.0, 0.0, -0.9264, 0.3765]))]
-    scene = _placed_scene(cell, recs)
+    cell.remove_objects()
+    bodies = [cell.spawn_object(shape, dims, position=pos, orientation=orn)
+              for shape, dims, pos, orn in recs]
+    cell.camera.rng = np.random.default_rng(3)
+    img = cell.render_camera(noise=True, segmentation=True)
+    scene = scene_truth(img, bodies, recs, cell.client)
     assert scene.objects[1].visible_pixels >= 150
     res = _perceive(extractor, scene)
     score = score_scene(scene, res)
@@ -215,7 +210,12 @@ def test_occluded_lower_part_still_rests_on_the_table(cell, extractor):
     upright = np.array([0.0, 0.0, 0.0, 1.0])
     recs = [("box", (0.12, 0.24, 0.22), np.array([0.80, 0.0, 0.86]), upright),
             ("cylinder", (0.14, 0.24), np.array([0.63, 0.0, 0.87]), upright)]
-    scene = _placed_scene(cell, recs)
+    cell.remove_objects()
+    bodies = [cell.spawn_object(shape, dims, position=pos, orientation=orn)
+              for shape, dims, pos, orn in recs]
+    cell.camera.rng = np.random.default_rng(3)
+    img = cell.render_camera(noise=True, segmentation=True)
+    scene = scene_truth(img, bodies, recs, cell.client)
     hidden = scene.objects[1]
     res = _perceive(extractor, scene)
     score = score_scene(scene, res)

@@ -349,23 +349,19 @@ def split_bridged_components(labels: np.ndarray, stats: np.ndarray, core: np.nda
             new[piece == k] = nxt
             nxt += 1
         out[m] = new
-    return _renumber_by_area(out, min_pixels, stats.dtype)
-
-
-def _renumber_by_area(out: np.ndarray, min_pixels: int, dtype) -> tuple[np.ndarray, np.ndarray]:
-    """(labels, stats) of a label image whose labels changed: numbered by area, largest
-    first (ties: by top row, then left column), components under `min_pixels` dropped."""
+    # renumber by area, largest first; stats from the new label image
+    ids = np.unique(out[out > 0])
     rows = []
-    for i in np.unique(out[out > 0]):
+    for i in ids:
         yy, xx = np.nonzero(out == i)
         rows.append((xx.min(), yy.min(), xx.max() - xx.min() + 1, yy.max() - yy.min() + 1,
                      len(yy), i))
     rows = [r for r in rows if r[4] >= min_pixels]
     rows.sort(key=lambda r: (-r[4], r[1], r[0]))
-    lut = np.zeros(int(out.max()) + 1, np.int32)
+    lut2 = np.zeros(int(out.max()) + 1, np.int32)
     for rank, r in enumerate(rows, start=1):
-        lut[r[5]] = rank
-    return lut[out], np.array([r[:5] for r in rows], dtype=dtype).reshape(-1, 5)
+        lut2[r[5]] = rank
+    return lut2[out], np.array([r[:5] for r in rows], dtype=stats.dtype).reshape(-1, 5)
 
 
 def rejoin_occluded_pieces(labels: np.ndarray, stats: np.ndarray, depth: np.ndarray,
@@ -489,7 +485,18 @@ def rejoin_occluded_pieces(labels: np.ndarray, stats: np.ndarray, depth: np.ndar
         return labels, stats
     lut = np.asarray(roots, np.int32)
     lut[0] = 0
-    return _renumber_by_area(lut[labels], 0, stats.dtype)
+    out = lut[labels]
+    ids = np.unique(out[out > 0])
+    rows = []
+    for i in ids:
+        yy, xx = np.nonzero(out == i)
+        rows.append((xx.min(), yy.min(), xx.max() - xx.min() + 1, yy.max() - yy.min() + 1,
+                     len(yy), i))
+    rows.sort(key=lambda r: (-r[4], r[1], r[0]))
+    lut2 = np.zeros(int(out.max()) + 1, np.int32)
+    for rank, r in enumerate(rows, start=1):
+        lut2[r[5]] = rank
+    return lut2[out], np.array([r[:5] for r in rows], dtype=stats.dtype).reshape(-1, 5)
 
 
 # ----------------------------------------------------------------------------- 4-5 filters
