@@ -26,10 +26,6 @@ range_features:
     # 3b. split a component whose pixels this far above the table (unfiltered depth) fall
     #     into separate pieces: objects joined by the table strip between them (0 = off)
     split_core_height: 0.03
-    # 3c. rejoin two components with equal tops and only unknown pixels or a nearer object
-    #     between their closest pixels: one object that a nearer one cuts in two (0 = off)
-    rejoin_max_gap_px: 10
-    rejoin_top_tolerance: 0.015     # [m]
     connectivity: 8
     min_object_pixels: 40
     # 4. erosion of each object's boundary

@@ -73,52 +73,6 @@ def test_occluded_border_finds_the_pixels_a_nearer_object_hides():
     assert not st.occluded_border(obj, depth, occluder, 3, 0.03).any()
 
 
-def test_rejoin_joins_the_pieces_a_nearer_object_cuts_apart_and_nothing_else():
-    # a low box (top 8 cm, 1.9 m away) seen above and left of a taller box nearer the camera
-    # (25 cm, 1.6 m); the occlusion edge around the near box's corner has no valid depth
-    depth = np.full((40, 40), 2.0, np.float32)
-    height = np.zeros((40, 40), np.float32)
-    valid = np.ones((40, 40), bool)
-    near = np.zeros((40, 40), bool)
-    near[15:36, 15:26] = True
-    far = np.zeros((40, 40), bool)
-    far[8:13, 12:30] = True  # beyond the near box's top edge
-    far[15:32, 6:13] = True  # beside its left edge
-    depth[far], height[far] = 1.9, 0.08
-    depth[near], height[near] = 1.6, 0.25
-    valid[13:15, 10:30] = False  # low confidence along the near box's top edge ...
-    valid[13:33, 13:15] = False  # ... and along its left edge, around the corner
-    depth[~valid] = np.nan
-
-    def pieces(valid, depth, height, max_gap=10, tolerance=0.015):
-        labels, stats = st.label_components(valid & (height > 0.01), 5)
-        assert len(stats) == 3  # the near box and the two pieces of the far one
-        out, out_stats = st.rejoin_occluded_pieces(labels, stats, depth, valid, height,
-                                                   max_gap, tolerance, 0.03)
-        return len(out_stats), out, out_stats
-
-    n, labels, stats = pieces(valid, depth, height)
-    assert n == 2 and len(np.unique(labels[far & valid])) == 1
-    assert labels[near].min() == labels[near].max() != labels[far & valid][0]
-    assert stats[:, 4].sum() == np.count_nonzero(valid & (height > 0.01))
-    # the same pieces with tops 3 cm apart: two objects
-    h2 = height.copy()
-    h2[15:32, 6:13] = 0.11
-    assert pieces(valid, depth, h2)[0] == 3
-    # table between them instead of the unknown band: two objects
-    v2, d2, h3 = valid.copy(), depth.copy(), height.copy()
-    v2[11:15, 9:13], d2[11:15, 9:13], h3[11:15, 9:13] = True, 2.0, 0.0
-    assert pieces(v2, d2, h3)[0] == 3
-    # an unknown band that no nearer object borders: two objects
-    v3, d3, h4 = valid.copy(), depth.copy(), height.copy()
-    v3[near], d3[near], h4[near] = True, 2.0, 0.0
-    labels0, stats0 = st.label_components(v3 & (h4 > 0.01), 5)
-    out, out_stats = st.rejoin_occluded_pieces(labels0, stats0, d3, v3, h4, 10, 0.015, 0.03)
-    assert len(out_stats) == len(stats0) == 2
-    # off
-    assert pieces(valid, depth, height, max_gap=0)[0] == 3
-
-
 # ----------------------------------------------------------------------------- scenes
 
 
@@ -177,31 +131,6 @@ def test_box_face_normals_in_clutter(scored):
     assert np.median(err) <= 3.0
     big = np.array([e for sc, res, _ in scored for e in score_scene(sc, res, 150).face_errors_deg])
     assert np.percentile(big, 90) <= 5.0, f"p90 {np.percentile(big, 90):.1f} deg"
-
-
-def test_a_low_box_seen_on_both_sides_of_a_taller_one_is_one_object(cell, extractor):
-    """A low 25 cm box behind a taller box: seen beyond the taller box's top and beside it,
-    two pieces with the occlusion edge's low-confidence band between them. Stage 3c joins
-    them; without it the box is two objects, its centre that of one piece."""
-    recs = [("box", (0.145, 0.175, 0.234), np.array([0.838, -0.214, 0.867]),
-             np.array([0.0, 0.0, 0.0963, 0.9954])),
-            ("box", (0.11, 0.249, 0.084), np.array([0.623, -0.279, 0.792]),
-             np.array([0.0, 0.0, -0.9264, 0.3765]))]
-    cell.remove_objects()
-    bodies = [cell.spawn_object(shape, dims, position=pos, orientation=orn)
-              for shape, dims, pos, orn in recs]
-    cell.camera.rng = np.random.default_rng(3)
-    img = cell.render_camera(noise=True, segmentation=True)
-    scene = scene_truth(img, bodies, recs, cell.client)
-    assert scene.objects[1].visible_pixels >= 150
-    res = _perceive(extractor, scene)
-    score = score_scene(scene, res)
-    assert len(res.objects) == 2 and score.merged == []
-    assert score.centre_errors[1] < 0.04, f"{100 * score.centre_errors[1]:.1f} cm"
-    plain = RangeFeatureExtractor(dataclasses.replace(extractor.config, rejoin_max_gap_px=0))
-    res_plain = _perceive(plain, scene)
-    assert len(res_plain.objects) == 3
-    assert score_scene(scene, res_plain).centre_errors[1] > 0.06
 
 
 def test_occluded_lower_part_still_rests_on_the_table(cell, extractor):

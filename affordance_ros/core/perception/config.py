@@ -75,11 +75,6 @@ class RangeFeaturesConfig(Settings):
         "depth) fall into several pieces of min_object_pixels is split between them: "
         "objects joined by the table strip between them (0 = off; not in the paper)",
         lo=0.0, live=True)
-    rejoin_max_gap_px: int = setting(
-        10, "[px] 3c. components whose closest pixels are this close, with only unknown "
-        "pixels or a nearer object between them and equal tops, are one object that a nearer "
-        "one cuts in two (0 = off; not in the paper)", lo=0, hi=50)
-    rejoin_top_tolerance: float = setting(0.015, "[m] 3c. see rejoin_max_gap_px", lo=0.0)
     connectivity: int = setting(8, "3. connected components of object pixels: 4 or 8 "
                                 "neighbours", lo=4, hi=8)
     min_object_pixels: int = setting(40, "3. components with fewer pixels are dropped", lo=1,

@@ -143,12 +143,6 @@ class RangeFeatureExtractor:
                 core = h_coef * depth + h_off > cfg.split_core_height
             labels, stats = st.split_bridged_components(labels, stats, core,
                                                         cfg.min_object_pixels, cfg.connectivity)
-        if cfg.rejoin_max_gap_px > 0 and len(stats) > 1:
-            with np.errstate(invalid="ignore"):
-                height = h_coef * depth + h_off
-            labels, stats = st.rejoin_occluded_pieces(
-                labels, stats, depth, valid, height, cfg.rejoin_max_gap_px,
-                cfg.rejoin_top_tolerance, cfg.occluder_step)
         # stages 4-7 per object, stage 8 for all of them in one pass, then 9 per object
         parts = [self._object_surfaces(i + 1, labels, row, depth, xn, yn)
                  for i, row in enumerate(stats)]
