@@ -653,11 +653,10 @@ class GraphTrialCell:
     place the object, /perception/objects and /tactile/signal_throttle perceive it, the
     motion_controller's action executes the grasp and `home`."""
 
+    ends_with_trial = False  # the next trial starts where this one left the arm
+
     def __init__(self, explorer: Explorer, execution_id: int):
         self.node = explorer
-        # in simulation the cell's ~/reset before the next trial puts the arm at rest, so the
-        # move home would only cost time; an operator needs the arm out of the way
-        self.ends_with_trial = not explorer.home_after_trial
         self.execution_id = execution_id
         self.object_spot = tuple(explorer.object_spot)
 
@@ -694,6 +693,11 @@ class GraphTrialCell:
         return Outcome(result.summary, float(result.final_touch))
 
     async def home(self) -> Outcome:
+        # in simulation the cell's ~/reset before the next trial (a scene's remove() resets
+        # too) puts the arm at rest, so the move would only cost time; an operator needs the
+        # arm out of the way
+        if not self.node.home_after_trial:
+            return Outcome("not run", self.node.convolved_touch)
         result = await self.node.execute(ExecuteBehavior.Goal(behavior="home"))
         return Outcome(result.summary, float(result.final_touch))
 
@@ -740,11 +744,6 @@ class GraphSceneCell(GraphTrialCell):
         if not result.success:
             raise TrialError(result.summary)
         return Outcome(result.summary, float(result.final_touch))
-
-    async def home(self) -> Outcome:
-        if self.ends_with_trial:  # remove() resets the cell, which puts the arm at rest
-            return Outcome("not run", self.node.convolved_touch)
-        return await super().home()
 
     async def spawn(self, shape, dimensions, position, orientation, rest_on_table: bool):
         node = self.node

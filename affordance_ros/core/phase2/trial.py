@@ -80,9 +80,8 @@ class TrialError(RuntimeError):
 
 class TrialCell(Protocol):
     object_spot: Sequence[float]  # (x, y) [m] where trial objects stand
-    # True when the arm need not go home after f_after (unless
-    # Phase2Config.home_after_observe): the cell is discarded after one trial (the batch's),
-    # or the next trial's reset puts the arm at rest (sim_bridge's ~/reset)
+    # True for a cell that is discarded after one trial (the batch's): the arm need not go
+    # home after f_after (Phase2Config.home_after_observe)
     ends_with_trial: bool
     # A cell that knows its bodies' velocities (the simulator) may also have
     #   async def until_rest(min_time, max_time, rest_time) -> (waited [s], at_rest)
